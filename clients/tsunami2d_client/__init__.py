@@ -1,0 +1,1 @@
+"""Python client for the Tsunami2D job service. Placeholder until the client issue lands."""

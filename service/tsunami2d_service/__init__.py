@@ -1,0 +1,1 @@
+"""Tsunami2D job service (OGC API - Processes). Placeholder until the service issue lands."""
