@@ -1,0 +1,89 @@
+"""Tsunami2D: a discrete-element simulator of impulse tsunamis (generation, propagation,
+inundation), after Beikae's Tsunami2D. Water, rock, slides and impactors are discs; topography
+and structures are convex quadrilateral elements.
+
+Public API (everything else is private)::
+
+    load_scene(path) -> Scene          read and validate a scene JSON file
+    parse_scene(dict | str) -> Scene   validate a scene given in memory
+    plan(scene) -> Plan                which physics terms and recorders the scene switches on
+    simulate(scene, out=path, progress=cb, should_stop=cb) -> RunSummary
+    open_result(path) -> Result        read a result file back into numpy arrays
+
+Importing this package compiles nothing: the Numba kernels compile (and are cached on disk)
+on first use.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "NumericalInstability",
+    "Scene",
+    "__version__",
+    "load_scene",
+    "open_result",
+    "parse_scene",
+    "plan",
+    "simulate",
+]
+
+if TYPE_CHECKING:
+    from .errors import NumericalInstability
+    from .plan import Plan
+    from .results import Result
+    from .run import RunSummary
+    from .scene import Scene
+
+
+def load_scene(path: Any) -> Scene:
+    """Read and validate a scene JSON file (kept in the units it is written in)."""
+    from .scene import load_scene as _load
+
+    return _load(path)
+
+
+def parse_scene(data: Any) -> Scene:
+    """Validate a scene given as a dict or JSON string; raises pydantic.ValidationError."""
+    from .scene import parse_scene as _parse
+
+    return _parse(data)
+
+
+def plan(scene: Any) -> Plan:
+    """The physics plan of a scene (Scene, dict or path): each term on/off with its reason."""
+    from .plan import make_plan
+    from .scene import parse_scene as _parse
+
+    if isinstance(scene, str) and scene.endswith(".json"):
+        scene = load_scene(scene)
+    return make_plan(_parse(scene))
+
+
+def simulate(scene: Any, out: Any = None, **kwargs: Any) -> RunSummary:
+    """Run an analysis; see :func:`tsunami2d.run.simulate`."""
+    from .run import simulate as _simulate
+
+    return _simulate(scene, out, **kwargs)
+
+
+def open_result(path: Any, **kwargs: Any) -> Result:
+    """Read a result file; see :func:`tsunami2d.results.open_result`."""
+    from .results import open_result as _open
+
+    return _open(path, **kwargs)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "NumericalInstability":
+        from .errors import NumericalInstability
+
+        return NumericalInstability
+    if name == "Scene":
+        from .scene.schema import Scene
+
+        return Scene
+    raise AttributeError(name)

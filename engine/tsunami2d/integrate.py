@@ -1,0 +1,134 @@
+"""Explicit integrator: leapfrog (central differences), velocities at half steps.
+
+Contract: one call of :func:`gather_kick_drift` completes each disc's force sum (its own pair
+rows were summed by the pair kernel; here the pairs in which it is the second member are
+gathered through the transposed list, so no two threads write one disc), then
+
+    v(n+1/2) = [ (1 - a dt/2) v(n-1/2) + dt F(n)/m ] / (1 + a dt/2),   x(n+1) = x(n) + dt v(n+1/2)
+
+with global (absolute-velocity) damping a (1/s) taken semi-implicitly so it is stable for any a,
+gravity g acting in -y, and, during turn-on only, Cundall's non-viscous local damping
+F - alpha |F| sign(v). Held discs (free = 0) do not move. It returns, per chunk of discs, the
+largest squared displacement since the neighbour lists were built. Leapfrog is symplectic: with
+no damping the energy (with KE = m v(n-1/2).v(n+1/2)/2) shows no secular drift.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .contacts import FASTMATH
+
+_JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+
+
+@nb.njit(inline="always", **_JIT)
+def _local(f, v, alpha):  # type: ignore[no-untyped-def]
+    if v > 0.0:
+        return f - alpha * abs(f)
+    if v < 0.0:
+        return f + alpha * abs(f)
+    return f
+
+
+@nb.njit(parallel=True, **_JIT)
+def gather_kick_drift(nchunks, x, y, th, vx, vy, om, r, inv_m, inv_i, free,
+                      trow_start, tpair, pfx, pfy, pft, fx, fy, tq,
+                      g, dt, alpha_g, alpha_loc, rotate, frictional, drift, save_prev,
+                      vxp, vyp, omp, x_ref, y_ref, track, diss, out_disp2):  # type: ignore[no-untyped-def]
+    """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units."""
+    n = x.size
+    h = 0.5 * alpha_g * dt
+    c0 = (1.0 - h) / (1.0 + h)
+    c1 = dt / (1.0 + h)
+    for c in nb.prange(nchunks):
+        lo = c * n // nchunks
+        hi = (c + 1) * n // nchunks
+        dmax = 0.0
+        for i in range(lo, hi):
+            fxi = fx[i]
+            fyi = fy[i]
+            tqi = tq[i]
+            for m in range(trow_start[i], trow_start[i + 1]):
+                k = tpair[m]
+                fxi -= pfx[k]
+                fyi -= pfy[k]
+                if frictional:
+                    tqi += r[i] * pft[k]
+            fx[i] = fxi
+            fy[i] = fyi
+            tq[i] = tqi
+            if free[i] == 0:
+                continue
+            if save_prev:
+                vxp[i] = vx[i]
+                vyp[i] = vy[i]
+                omp[i] = om[i]
+            im = inv_m[i]
+            fyi -= g / im
+            if alpha_loc > 0.0:
+                fxi = _local(fxi, vx[i], alpha_loc)
+                fyi = _local(fyi, vy[i], alpha_loc)
+            vxo = vx[i]
+            vyo = vy[i]
+            vx[i] = c0 * vxo + c1 * fxi * im
+            vy[i] = c0 * vyo + c1 * fyi * im
+            if track and alpha_g > 0.0:
+                vmx = 0.5 * (vxo + vx[i])
+                vmy = 0.5 * (vyo + vy[i])
+                diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+            if rotate:
+                if alpha_loc > 0.0:
+                    tqi = _local(tqi, om[i], alpha_loc)
+                omo = om[i]
+                om[i] = c0 * omo + c1 * tqi * inv_i[i]
+                if track and alpha_g > 0.0:
+                    wm = 0.5 * (omo + om[i])
+                    diss[i] += alpha_g / inv_i[i] * wm * wm * dt
+            if drift:
+                x[i] += vx[i] * dt
+                y[i] += vy[i] * dt
+                th[i] += om[i] * dt
+                ddx = x[i] - x_ref[i]
+                ddy = y[i] - y_ref[i]
+                d2 = ddx * ddx + ddy * ddy
+                if d2 > dmax:
+                    dmax = d2
+        out_disp2[c] = dmax
+
+
+@nb.njit(parallel=True, **_JIT)
+def drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2):  # type: ignore[no-untyped-def]
+    """Move discs by v dt (the second half of a step split at a recording point)."""
+    n = x.size
+    for c in nb.prange(nchunks):
+        lo = c * n // nchunks
+        hi = (c + 1) * n // nchunks
+        dmax = 0.0
+        for i in range(lo, hi):
+            if free[i] == 0:
+                continue
+            x[i] += vx[i] * dt
+            y[i] += vy[i] * dt
+            th[i] += om[i] * dt
+            d2 = (x[i] - x_ref[i]) ** 2 + (y[i] - y_ref[i]) ** 2
+            if d2 > dmax:
+                dmax = d2
+        out_disp2[c] = dmax
+
+
+@nb.njit(parallel=True, **_JIT)
+def finite_check(x, y, vx, vy):  # type: ignore[no-untyped-def]
+    """Index of the first disc with a non-finite position or velocity, or -1."""
+    n = x.size
+    bad = np.full(n, False)
+    for i in nb.prange(n):
+        bad[i] = not (math.isfinite(x[i]) and math.isfinite(y[i])
+                      and math.isfinite(vx[i]) and math.isfinite(vy[i]))
+    for i in range(n):
+        if bad[i]:
+            return i
+    return -1

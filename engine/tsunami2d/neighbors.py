@@ -1,0 +1,290 @@
+"""Neighbour search: a cell grid and Verlet lists with a skin, built in O(N).
+
+Contract:
+- :func:`build_pairs` returns the half list of disc pairs (i < j, in the current order) whose
+  surfaces are closer than ``skin``, in CSR form (``row_start``, ``pair_j``), plus its transpose
+  (``trow_start``, ``tpair``: for each disc the pairs in which it is the second member) so that
+  forces can be gathered per disc without atomics — deterministic for any thread count.
+- :func:`build_element_candidates` lists, per disc, the elements whose expanded box it is in.
+- Discs are re-sorted by cell at each rebuild (:func:`cell_order`): neighbours then sit close in
+  memory. The caller permutes its arrays; ``gid`` keeps the original identity.
+- Tangential-spring history follows a contact across rebuilds and re-sorts through the key
+  (smaller gid, larger gid) by a sorted merge (:func:`carry_history`).
+The lists stay valid while the largest displacement since the build is below half the skin.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+_JIT = {"cache": True, "nogil": True}
+
+F64 = NDArray[np.float64]
+I32 = NDArray[np.int32]
+I64 = NDArray[np.int64]
+
+
+class Grid(NamedTuple):
+    x0: float
+    y0: float
+    size: float
+    nx: int
+    ny: int
+
+
+def make_grid(x: F64, y: F64, cell: float, extra: tuple[float, float, float, float]) -> Grid:
+    """A grid of square cells of side ``cell`` (m) covering the discs and the box ``extra``."""
+    xmin = min(float(x.min()), extra[0]) - cell
+    ymin = min(float(y.min()), extra[1]) - cell
+    xmax = max(float(x.max()), extra[2]) + cell
+    ymax = max(float(y.max()), extra[3]) + cell
+    nx = max(1, int(np.ceil((xmax - xmin) / cell)))
+    ny = max(1, int(np.ceil((ymax - ymin) / cell)))
+    # A far-flung disc must not make the grid huge: cap cells at ~4 per disc and enlarge them.
+    cap = max(64, 4 * x.size)
+    while nx * ny > cap:
+        cell *= 1.5
+        nx = max(1, int(np.ceil((xmax - xmin) / cell)))
+        ny = max(1, int(np.ceil((ymax - ymin) / cell)))
+    return Grid(xmin, ymin, cell, nx, ny)
+
+
+@nb.njit(**_JIT)
+def _cell_index(x, y, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
+    n = x.size
+    c = np.empty(n, np.int64)
+    for i in range(n):
+        cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
+        cy = min(max(int((y[i] - y0) / size), 0), ny - 1)
+        c[i] = cy * nx + cx
+    return c
+
+
+@nb.njit(**_JIT)
+def _counting_sort(keys, nkeys):  # type: ignore[no-untyped-def]
+    start = np.zeros(nkeys + 1, np.int64)
+    for k in keys:
+        start[k + 1] += 1
+    for k in range(nkeys):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    perm = np.empty(keys.size, np.int64)
+    for i in range(keys.size):
+        k = keys[i]
+        perm[fill[k]] = i
+        fill[k] += 1
+    return perm, start
+
+
+def cell_order(x: F64, y: F64, grid: Grid) -> tuple[I64, I64]:
+    """Permutation sorting discs by cell (row-major), and the CSR start of each cell after it."""
+    c = _cell_index(x, y, grid.x0, grid.y0, grid.size, grid.nx, grid.ny)
+    perm, start = _counting_sort(c, grid.nx * grid.ny)
+    return perm, start
+
+
+@nb.njit(parallel=True, **_JIT)
+def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill):  # type: ignore[no-untyped-def]
+    # One routine for both passes keeps the count and the fill consistent by construction.
+    n = x.size
+    for i in nb.prange(n):
+        cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
+        cy = min(max(int((y[i] - y0) / size), 0), ny - 1)
+        k = row_start[i] if fill else 0
+        for ddy in range(-1, 2):
+            gy = cy + ddy
+            if gy < 0 or gy >= ny:
+                continue
+            for ddx in range(-1, 2):
+                gx = cx + ddx
+                if gx < 0 or gx >= nx:
+                    continue
+                c = gy * nx + gx
+                for j in range(cell_start[c], cell_start[c + 1]):
+                    if j <= i:
+                        continue
+                    dx = x[j] - x[i]
+                    dy = y[j] - y[i]
+                    lim = r[i] + r[j] + skin
+                    if dx * dx + dy * dy < lim * lim:
+                        if fill:
+                            pair_j[k] = j
+                        k += 1
+        if not fill:
+            counts[i] = k
+
+
+@nb.njit(**_JIT)
+def _prefix(counts):  # type: ignore[no-untyped-def]
+    start = np.zeros(counts.size + 1, np.int64)
+    for i in range(counts.size):
+        start[i + 1] = start[i] + counts[i]
+    return start
+
+
+@nb.njit(**_JIT)
+def _transpose(row_start, pair_j, n):  # type: ignore[no-untyped-def]
+    perm, tstart = _counting_sort(pair_j.astype(np.int64), n)
+    return tstart, perm.astype(np.int64)
+
+
+class PairList(NamedTuple):
+    row_start: I64
+    pair_j: I32
+    trow_start: I64
+    tpair: I64
+
+
+def build_pairs(x: F64, y: F64, r: F64, cell_start: I64, grid: Grid, skin: float) -> PairList:
+    """Half Verlet list of discs (sorted by cell) whose gap is below ``skin`` (m)."""
+    n = x.size
+    counts = np.zeros(n, np.int64)
+    dummy_i = np.zeros(1, np.int64)
+    dummy_j = np.zeros(1, np.int32)
+    g = grid
+    _pairs_pass(x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, dummy_i,
+                dummy_j, False)
+    row_start = _prefix(counts)
+    pair_j = np.empty(int(row_start[-1]), np.int32)
+    _pairs_pass(x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, row_start,
+                pair_j, True)
+    trow_start, tpair = _transpose(row_start, pair_j, n)
+    return PairList(row_start, pair_j, trow_start, tpair)
+
+
+@nb.njit(**_JIT)
+def _element_cells(boxes, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
+    ne = boxes.shape[0]
+    counts = np.zeros(nx * ny + 1, np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(nx * ny):
+                counts[c + 1] += counts[c]
+            items = np.empty(counts[nx * ny], np.int32)
+            fill = counts[:-1].copy()
+        for e in range(ne):
+            ix0 = min(max(int((boxes[e, 0] - x0) / size), 0), nx - 1)
+            iy0 = min(max(int((boxes[e, 1] - y0) / size), 0), ny - 1)
+            ix1 = min(max(int((boxes[e, 2] - x0) / size), 0), nx - 1)
+            iy1 = min(max(int((boxes[e, 3] - y0) / size), 0), ny - 1)
+            for gy in range(iy0, iy1 + 1):
+                for gx in range(ix0, ix1 + 1):
+                    c = gy * nx + gx
+                    if pass_ == 0:
+                        counts[c + 1] += 1
+                    else:
+                        items[fill[c]] = e
+                        fill[c] += 1
+    return counts, items
+
+
+@nb.njit(parallel=True, **_JIT)
+def _candidates_pass(x, y, r, boxes, cstart, citems, x0, y0, size, nx, ny, counts, start, elem, fill):  # type: ignore[no-untyped-def]
+    n = x.size
+    for i in nb.prange(n):
+        cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
+        cy = min(max(int((y[i] - y0) / size), 0), ny - 1)
+        c = cy * nx + cx
+        k = start[i] if fill else 0
+        for m in range(cstart[c], cstart[c + 1]):
+            e = citems[m]
+            # Boxes are expanded by the largest radius + skin; test this disc's own reach.
+            if (x[i] + r[i] >= boxes[e, 0] and x[i] - r[i] <= boxes[e, 2]
+                    and y[i] + r[i] >= boxes[e, 1] and y[i] - r[i] <= boxes[e, 3]):
+                if fill:
+                    elem[k] = e
+                k += 1
+        if not fill:
+            counts[i] = k
+
+
+class ElementCandidates(NamedTuple):
+    start: I64
+    elem: I32
+
+
+def build_element_candidates(
+    x: F64, y: F64, r: F64, corners: F64, grid: Grid, skin: float
+) -> ElementCandidates:
+    """Per disc, the elements (corners (ne,4,2), m) within ``skin`` of its surface's box."""
+    n = x.size
+    ne = corners.shape[0]
+    if ne == 0:
+        return ElementCandidates(np.zeros(n + 1, np.int64), np.zeros(0, np.int32))
+    reach = float(r.max()) + skin
+    boxes = np.empty((ne, 4))
+    boxes[:, 0] = corners[:, :, 0].min(axis=1) - skin
+    boxes[:, 1] = corners[:, :, 1].min(axis=1) - skin
+    boxes[:, 2] = corners[:, :, 0].max(axis=1) + skin
+    boxes[:, 3] = corners[:, :, 1].max(axis=1) + skin
+    g = grid
+    # Cells are registered with the box grown by the largest radius, so that a disc in a cell
+    # next to the box (whose surface reaches in) still finds the element.
+    grown = boxes + np.array([-reach + skin, -reach + skin, reach - skin, reach - skin])
+    cstart, citems = _element_cells(grown, g.x0, g.y0, g.size, g.nx, g.ny)
+    counts = np.zeros(n, np.int64)
+    dummy_s = np.zeros(1, np.int64)
+    dummy_e = np.zeros(1, np.int32)
+    _candidates_pass(x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts,
+                     dummy_s, dummy_e, False)
+    start = _prefix(counts)
+    elem = np.empty(int(start[-1]), np.int32)
+    _candidates_pass(x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts,
+                     start, elem, True)
+    return ElementCandidates(start, elem)
+
+
+@nb.njit(parallel=True, **_JIT)
+def pair_keys(row_start, pair_j, gid, ngid):  # type: ignore[no-untyped-def]
+    """Key (smaller gid, larger gid) of each pair, and +1/-1: is the row owner the smaller?"""
+    n = row_start.size - 1
+    keys = np.empty(pair_j.size, np.int64)
+    sign = np.empty(pair_j.size, np.float64)
+    for i in nb.prange(n):
+        gi = gid[i]
+        for k in range(row_start[i], row_start[i + 1]):
+            gj = gid[pair_j[k]]
+            if gi < gj:
+                keys[k] = gi * ngid + gj
+                sign[k] = 1.0
+            else:
+                keys[k] = gj * ngid + gi
+                sign[k] = -1.0
+    return keys, sign
+
+
+@nb.njit(parallel=True, **_JIT)
+def element_keys(start, elem, gid, nelem):  # type: ignore[no-untyped-def]
+    """Key (disc gid, element) of each disc-element candidate."""
+    n = start.size - 1
+    keys = np.empty(elem.size, np.int64)
+    for i in nb.prange(n):
+        for k in range(start[i], start[i + 1]):
+            keys[k] = gid[i] * nelem + elem[k]
+    return keys
+
+
+@nb.njit(**_JIT)
+def _merge(old_sorted_keys, old_values, new_keys, out):  # type: ignore[no-untyped-def]
+    pos = np.searchsorted(old_sorted_keys, new_keys)
+    m = old_sorted_keys.size
+    for k in range(new_keys.size):
+        p = pos[k]
+        if p < m and old_sorted_keys[p] == new_keys[k]:
+            out[k] = old_values[p]
+        else:
+            out[k] = 0.0
+
+
+def carry_history(old_keys: I64, old_values: F64, new_keys: I64) -> F64:
+    """Values of ``old_values`` (keyed by ``old_keys``) at ``new_keys``; 0 for new contacts."""
+    out = np.zeros(new_keys.size)
+    if old_keys.size == 0 or new_keys.size == 0:
+        return out
+    order = np.argsort(old_keys, kind="stable")
+    _merge(old_keys[order], old_values[order], new_keys, out)
+    return out

@@ -1,0 +1,336 @@
+"""Recorders: run-up, gauges, wall forces, energy budget and frames — only those requested.
+
+Contract: each recorder is built from the SI scene once the turn-on is over (so still-water
+level and shoreline are measured on the calm model), is sampled at instants t_n where the
+stepper stopped before its drift (positions, forces and energies refer to the same instant),
+appends to the HDF5 writer if there is one, and returns a summary of SI scalars. Wall forces
+and moments are per unit width (the model's thickness divided out).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import numpy as np
+
+from .contacts import element_gaps
+from .geometry import polygon_area
+from .results import ResultWriter
+from .scene.schema import Scene
+from .stepper import Stepper
+
+WATER = 0
+#: A water disc counts as on the shore when its gap to the element is below this fraction of r.
+WET_GAP = 0.1
+
+
+class Recorder(Protocol):
+    def sample(self, s: Stepper, t: float, step: int) -> None: ...
+
+    def summary(self) -> dict[str, Any]: ...
+
+
+def still_water_level(s: Stepper) -> float:
+    """Median top (y + r) of the highest water disc in columns 2 r_mean wide, m."""
+    w = s.role == WATER
+    if not w.any():
+        return math.nan
+    x, top = s.x[w], s.y[w] + s.r[w]
+    width = 2.0 * float(s.r[w].mean())
+    col = np.floor((x - x.min()) / width).astype(np.int64)
+    tops = np.full(col.max() + 1, -np.inf)
+    np.maximum.at(tops, col, top)
+    return float(np.median(tops[np.isfinite(tops)]))
+
+
+def _candidates(s: Stepper, elements: np.ndarray, water_only: bool) -> tuple[np.ndarray, ...]:
+    ci = np.repeat(np.arange(s.n), np.diff(s.cand.start))
+    ce = s.cand.elem.astype(np.int64)
+    keep = np.isin(ce, elements)
+    if water_only:
+        keep &= s.role[ci] == WATER
+    return ci[keep], ce[keep], np.flatnonzero(keep)
+
+
+class RunupRecorder:
+    """Highest water contact on the shore elements above still water, and how far beyond the
+    initial shoreline it reaches horizontally (in the shore's direction)."""
+
+    def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
+        self.name = spec.name
+        self.direction = spec.direction
+        self.elements = np.array([s.model.element_names.index(e) for e in spec.elements])
+        self.swl = (spec.still_water_level if spec.still_water_level is not None
+                    else still_water_level(s))
+        qx, qy = self._wet_points(s)
+        below = qy <= self.swl + 1e-9
+        if below.any():
+            self.shoreline_x = float(self.direction * np.max(self.direction * qx[below]))
+        else:
+            self.shoreline_x = math.nan
+        self.t: list[float] = []
+        self.elev: list[float] = []
+        self.inund: list[float] = []
+        self.ts = None
+        if writer is not None:
+            base = f"observables/runup/{self.name}"
+            self.ts = (writer.time_series(f"{base}/elevation", unit="m"),
+                       writer.time_series(f"{base}/inundation", unit="m"))
+            writer.set_attrs(base, still_water_level=self.swl, shoreline_x=self.shoreline_x,
+                             elements=list(spec.elements))
+
+    def _wet_points(self, s: Stepper) -> tuple[np.ndarray, np.ndarray]:
+        ci, ce, _ = _candidates(s, self.elements, water_only=True)
+        if ci.size == 0:
+            return np.zeros(0), np.zeros(0)
+        gap, qx, qy = element_gaps(s.x, s.y, s.r, ci, ce, s.corners)
+        wet = gap < WET_GAP * s.r[ci]
+        return qx[wet], qy[wet]
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        qx, qy = self._wet_points(s)
+        if qx.size:
+            elev = float(qy.max() - self.swl)
+            inund = float(max(0.0, np.max(self.direction * (qx - self.shoreline_x))))
+        else:
+            elev, inund = math.nan, 0.0
+        self.t.append(t)
+        self.elev.append(elev)
+        self.inund.append(inund)
+        if self.ts is not None:
+            self.ts[0].append(step, t, elev)
+            self.ts[1].append(step, t, inund)
+
+    def summary(self) -> dict[str, Any]:
+        e = np.asarray(self.elev)
+        i = np.asarray(self.inund)
+        ok = np.isfinite(e)
+        k = int(np.nanargmax(e)) if ok.any() else 0
+        m = int(np.argmax(i)) if i.size else 0
+        return {
+            "still_water_level": self.swl, "shoreline_x": self.shoreline_x,
+            "max_elevation": float(e[k]) if ok.any() else math.nan,
+            "time_of_max_elevation": self.t[k] if self.t else math.nan,
+            "max_inundation": float(i[m]) if i.size else math.nan,
+            "time_of_max_inundation": self.t[m] if self.t else math.nan,
+        }
+
+
+class GaugeRecorder:
+    """Free-surface elevation above still water at x stations (NaN where dry), m."""
+
+    def __init__(self, spec: Any, s: Stepper, swl: float, writer: ResultWriter | None) -> None:
+        self.x = np.asarray(spec.x, dtype=float)
+        w = s.role == WATER
+        self.half = 0.5 * (spec.width if spec.width is not None
+                           else 2.0 * float(s.r[w].max() if w.any() else s.r.max()))
+        self.swl = swl
+        self.t: list[float] = []
+        self.eta: list[np.ndarray] = []
+        self.ts = None
+        if writer is not None:
+            self.ts = writer.time_series("observables/gauges/elevation", unit="m",
+                                         value_shape=(self.x.size,))
+            writer.write_static("observables/gauges", {"x": self.x}, units={"x": "m"})
+            writer.set_attrs("observables/gauges", still_water_level=swl)
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        w = s.role == WATER
+        x, top = s.x[w], s.y[w] + s.r[w]
+        order = np.argsort(x)
+        xs, ts = x[order], top[order]
+        lo = np.searchsorted(xs, self.x - self.half)
+        hi = np.searchsorted(xs, self.x + self.half)
+        eta = np.full(self.x.size, np.nan)
+        for g in range(self.x.size):  # one slice per station, not per disc
+            if hi[g] > lo[g]:
+                eta[g] = ts[lo[g]:hi[g]].max() - self.swl
+        self.t.append(t)
+        self.eta.append(eta)
+        if self.ts is not None:
+            self.ts.append(step, t, eta)
+
+    def summary(self) -> dict[str, Any]:
+        a = np.asarray(self.eta)
+        with np.errstate(invalid="ignore"):
+            return {"x": self.x.tolist(), "max_elevation": np.nanmax(a, axis=0).tolist()
+                    if a.size and np.isfinite(a).any() else []}
+
+
+def _face(corners: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    """Outward normal of the edge of a CCW quad that best faces the point ``towards``
+    (largest length x cosine of the angle between its normal and the direction to the point)."""
+    best, normal = -1.0, np.array([0.0, 1.0])
+    for k in range(4):
+        a, b = corners[k], corners[(k + 1) % 4]
+        e = b - a
+        ln = float(np.hypot(*e))
+        n = np.array([e[1], -e[0]]) / ln
+        to = towards - 0.5 * (a + b)
+        facing = float(np.dot(n, to)) / max(float(np.hypot(*to)), 1e-300)
+        if facing * ln > best:
+            best, normal = facing * ln, n
+    return normal
+
+
+class WallRecorder:
+    """Resultant force (per unit width) of all disc contacts on one element, its normal and
+    tangential parts on the loaded face, and its moment about a point."""
+
+    def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
+        self.name = spec.element
+        self.e = s.model.element_names.index(spec.element)
+        c = s.corners[self.e]
+        assert polygon_area(c) > 0
+        water = s.role == WATER
+        target = (np.array([s.x[water].mean(), s.y[water].mean()]) if water.any()
+                  else np.array([s.x.mean(), s.y.mean()]))
+        self.normal = (np.asarray(spec.face_normal, float) / np.hypot(*spec.face_normal)
+                       if spec.face_normal is not None else _face(c, target))
+        if spec.moment_point is not None:
+            self.point = np.asarray(spec.moment_point, float)
+        else:
+            ymin = c[:, 1].min()
+            low = c[np.abs(c[:, 1] - ymin) <= 1e-6 * max(1.0, np.ptp(c))]
+            away = np.argmin(low @ self.normal)
+            self.point = low[away]
+        self.width = s.model.thickness
+        self.t: list[float] = []
+        self.f: list[tuple[float, float]] = []
+        self.fnt: list[tuple[float, float]] = []
+        self.m: list[float] = []
+        self.ts = None
+        if writer is not None:
+            base = f"observables/walls/{self.name}"
+            self.ts = (writer.time_series(f"{base}/force", unit="N/m", value_shape=(2,)),
+                       writer.time_series(f"{base}/force_nt", unit="N/m", value_shape=(2,)),
+                       writer.time_series(f"{base}/moment", unit="N m/m"))
+            writer.set_attrs(base, moment_point=self.point.tolist(),
+                             face_normal=self.normal.tolist())
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        k = np.flatnonzero(s.cand.elem == self.e)
+        fx = -s.efx[k]  # on the element
+        fy = -s.efy[k]
+        Fx = float(fx.sum()) / self.width
+        Fy = float(fy.sum()) / self.width
+        M = float(np.sum((s.eqx[k] - self.point[0]) * fy - (s.eqy[k] - self.point[1]) * fx))
+        M /= self.width
+        n = self.normal
+        fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
+        ft = Fx * -n[1] + Fy * n[0]
+        self.t.append(t)
+        self.f.append((Fx, Fy))
+        self.fnt.append((fn, ft))
+        self.m.append(M)
+        if self.ts is not None:
+            self.ts[0].append(step, t, np.array([Fx, Fy]))
+            self.ts[1].append(step, t, np.array([fn, ft]))
+            self.ts[2].append(step, t, M)
+
+    def summary(self) -> dict[str, Any]:
+        if not self.t:
+            return {}
+        t = np.asarray(self.t)
+        fn = np.asarray(self.fnt)[:, 0]
+        fx = np.asarray(self.f)[:, 0]
+        m = np.asarray(self.m)
+        kn, kx, km = int(np.argmax(fn)), int(np.argmax(np.abs(fx))), int(np.argmax(np.abs(m)))
+        return {
+            "peak_normal_force": float(fn[kn]), "time_of_peak_normal_force": float(t[kn]),
+            "peak_horizontal_force": float(fx[kx]),
+            "time_of_peak_horizontal_force": float(t[kx]),
+            "peak_moment": float(m[km]), "time_of_peak_moment": float(t[km]),
+            "impulse_normal": float(np.trapezoid(fn, t)) if t.size > 1 else 0.0,
+            "moment_point": self.point.tolist(), "face_normal": self.normal.tolist(),
+        }
+
+
+class EnergyRecorder:
+    """Kinetic, gravitational potential (above the lowest disc at t = 0), elastic, dissipated
+    and input (work of moving elements) energy since t = 0, J (for the model's thickness)."""
+
+    NAMES = ("kinetic", "potential", "elastic", "dissipated", "input")
+
+    def __init__(self, s: Stepper, writer: ResultWriter | None) -> None:
+        self.y0 = float((s.y - s.r).min())
+        self.t: list[float] = []
+        self.rows: list[tuple[float, ...]] = []
+        self.ts = None
+        if writer is not None:
+            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J")
+                       for n in self.NAMES]
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        row = (s.kinetic_energy(), s.potential_energy(self.y0), s.elastic_energy(),
+               float(s.diss.sum()), float(s.work.sum()))
+        self.t.append(t)
+        self.rows.append(row)
+        if self.ts is not None:
+            for ts, v in zip(self.ts, row, strict=True):
+                ts.append(step, t, v)
+
+    def summary(self) -> dict[str, Any]:
+        if not self.rows:
+            return {}
+        a = np.asarray(self.rows)
+        total = a[:, 0] + a[:, 1] + a[:, 2] + a[:, 3] - a[:, 4]
+        e0 = total[0]
+        scale = max(abs(a[0, 1]), 1e-300)
+        return {"initial_total": float(e0), "final_total": float(total[-1]),
+                "max_balance_error_fraction": float(np.max(np.abs(total - e0)) / scale)}
+
+
+class FrameRecorder:
+    """Disc positions (and velocities) and element corners at an interval."""
+
+    def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
+        self.velocity = spec.velocity
+        self.count = 0
+        self.ts = None
+        if writer is not None:
+            self.ts = (writer.time_series("particles/discs/position", unit="m",
+                                          value_shape=(s.n, 2)),
+                       writer.time_series("particles/discs/velocity", unit="m/s",
+                                          value_shape=(s.n, 2)) if self.velocity else None,
+                       writer.time_series("particles/elements/corners", unit="m",
+                                          value_shape=(s.corners.shape[0], 4, 2)))
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        self.count += 1
+        if self.ts is None:
+            return
+        pos = np.stack([s.by_gid(s.x), s.by_gid(s.y)], axis=1)
+        self.ts[0].append(step, t, pos)
+        if self.ts[1] is not None:
+            vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))],
+                           axis=1)
+            self.ts[1].append(step, t, vel)
+        self.ts[2].append(step, t, s.corners)
+
+    def summary(self) -> dict[str, Any]:
+        return {"frames": self.count}
+
+
+def build_recorders(scene: Scene, s: Stepper, writer: ResultWriter | None
+                    ) -> tuple[dict[str, Recorder], FrameRecorder | None]:
+    """The recorders an SI scene asks for (sampled every sample_interval), and the frame
+    recorder (sampled every frames.interval) if frames are requested."""
+    o = scene.outputs
+    recs: dict[str, Recorder] = {}
+    swl = math.nan
+    for spec in o.runup:
+        r = RunupRecorder(spec, s, writer)
+        recs[f"runup/{spec.name}"] = r
+        swl = r.swl
+    if o.gauges is not None:
+        if not math.isfinite(swl):
+            swl = still_water_level(s)
+        recs["gauges"] = GaugeRecorder(o.gauges, s, swl, writer)
+    for w in o.walls:
+        recs[f"walls/{w.element}"] = WallRecorder(w, s, writer)
+    if o.energy:
+        recs["energy"] = EnergyRecorder(s, writer)
+    frames = FrameRecorder(o.frames, s, writer) if o.frames is not None else None
+    return recs, frames

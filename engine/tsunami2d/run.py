@@ -1,0 +1,311 @@
+"""An analysis: plan -> setup -> gravity turn-on -> dynamic analysis -> recorders -> HDF5.
+
+Contract: :func:`simulate` runs a scene in chunks of steps between events (samples, frames,
+releases), calling ``progress`` after each chunk and stopping cleanly when ``should_stop``
+returns True. A watchdog checks every chunk for non-finite values, excessive overlap and zones
+leaving the domain; on a violation the partial results are closed as "incomplete" with the
+diagnosis and :class:`NumericalInstability` is raised. The result file is written under a
+temporary name and renamed only when closed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .errors import NumericalInstability, TurnOnFailed
+from .integrate import finite_check
+from .model import Model, build_model, critical_time_step
+from .plan import Plan, make_plan
+from .recorders import build_recorders
+from .results import ResultWriter
+from .scene import parse_scene, to_si
+from .scene.schema import Scene
+from .stepper import Phase, Stepper
+
+#: The watchdog stops a run when an overlap exceeds this fraction of the smaller radius.
+MAX_OVERLAP = 0.5
+#: Steps per turn-on chunk (energy ratio and overlap are checked between chunks).
+TURN_ON_CHUNK = 50
+
+
+@dataclass
+class Progress:
+    """What a progress callback receives."""
+
+    phase: str  # "turn-on" or "dynamic"
+    time: float  # simulated time of the phase, s
+    end_time: float  # s
+    steps: int
+    wall: float  # s since the start of simulate
+    fraction: float  # 0..1 of the whole analysis (turn-on counted as its first 10 %)
+
+
+@dataclass
+class RunSummary:
+    """Figures of a finished run (SI)."""
+
+    status: str
+    path: str | None
+    n_discs: int
+    n_elements: int
+    dt: float
+    dt_critical: float
+    steps: int
+    turn_on_steps: int
+    turn_on_time: float
+    wall_time: float
+    compile_time: float
+    particle_steps_per_second: float
+    rebuilds: int
+    removed_discs: int
+    recorders: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def _phase(scene: Scene, model: Model, plan: Plan, turn_on: bool) -> Phase:
+    t = model.tables
+    if turn_on:
+        to = scene.run.turn_on
+        return Phase(to.global_damping, to.local_damping, t.zn, t.zs, plan["local_damping"])
+    return Phase(scene.damping.global_, 0.0, t.zn, t.zs, plan["local_damping"])
+
+
+def _domain(scene: Scene, model: Model) -> tuple[float, float, float, float]:
+    if scene.domain is not None:
+        d = scene.domain
+        return d.xmin, d.xmax, d.ymin, d.ymax
+    pts = np.concatenate([np.stack([model.x, model.y], 1), model.corners.reshape(-1, 2)])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = float(max(hi - lo))
+    return lo[0] - span, hi[0] + span, lo[1] - span, hi[1] + span
+
+
+def _watchdog(s: Stepper, domain: tuple[float, float, float, float], t: float,
+              phase: str, remove: bool = False) -> None:
+    bad = finite_check(s.x, s.y, s.vx, s.vy)
+    base = {"phase": phase, "time": t, "step": s.step, "time_step": s.dt}
+    if bad >= 0:
+        raise NumericalInstability(
+            f"non-finite position or velocity of disc {int(s.gid[bad])} at t = {t:.4g} s",
+            {**base, "quantity": "non-finite state", "zones": [int(s.gid[bad])],
+             "fix": "reduce run.safety_factor or the time step"})
+    ratio, gi, gj = s.max_overlap()
+    if ratio > MAX_OVERLAP:
+        raise NumericalInstability(
+            f"overlap of discs {gi} and {gj} reached {ratio:.3g} of the smaller radius at "
+            f"t = {t:.4g} s (limit {MAX_OVERLAP}); time step {s.dt:.4g} s",
+            {**base, "quantity": "overlap / radius", "value": ratio, "limit": MAX_OVERLAP,
+             "zones": [gi, gj],
+             "fix": "reduce the time step (run.safety_factor) or stiffen the materials"})
+    out = ((s.x < domain[0]) | (s.x > domain[1]) | (s.y < domain[2]) | (s.y > domain[3]))
+    out &= s.role >= 0
+    if out.any() and remove:
+        s.remove(out)
+    elif out.any():
+        ids = s.gid[out][:10].tolist()
+        raise NumericalInstability(
+            f"{int(out.sum())} discs left the domain at t = {t:.4g} s (e.g. {ids})",
+            {**base, "quantity": "zones outside the domain", "value": int(out.sum()),
+             "zones": ids, "fix": "check that the model is closed (elements under and beside "
+             "the water), enlarge the domain, or reduce the time step"})
+
+
+def simulate(
+    scene: Scene | dict[str, Any] | str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    *,
+    progress: Callable[[Progress], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> RunSummary:
+    """Run an analysis (turn-on, then the dynamic analysis) and write results to ``out``.
+
+    ``scene`` may be a Scene, a dict, a JSON string or a path. Returns a :class:`RunSummary`
+    in SI units; raises :class:`NumericalInstability` (after closing partial results) if the
+    run goes wrong. ``should_stop`` is polled between chunks: a True answer ends the run with
+    status "cancelled".
+    """
+    wall0 = time.perf_counter()
+    if isinstance(scene, os.PathLike) or (isinstance(scene, str) and scene.endswith(".json")):
+        from .scene import load_scene
+
+        scene = load_scene(scene)
+    user_scene = parse_scene(scene)  # type: ignore[arg-type]
+    si = to_si(user_scene)
+    plan = make_plan(si)
+    model = build_model(si)
+    dtc, _what = critical_time_step(model)
+    rc = si.run
+    dt = rc.safety_factor * dtc if rc.time_step == "auto" else float(rc.time_step)
+    s = Stepper(model, plan, dt)
+    domain = _domain(si, model)
+    writer = None
+    if out is not None:
+        writer = ResultWriter(out, scene_json=user_scene.model_dump_json(by_alias=True),
+                              units=user_scene.units, engine_version=__version__,
+                              plan=plan.as_dict(),
+                              metadata={"dt": dt, "dt_critical": dtc, "n_discs": model.n_discs})
+        writer.write_static("particles/discs", {
+            "radius": model.r, "mass": model.mass, "body": model.body.astype(np.int32),
+            "role": model.role.astype(np.int32)}, units={"radius": "m", "mass": "kg"},
+            attrs={"role_names": ["water", "rock", "slide", "impactor"]})
+        writer.write_strings("parameters", "body_names", model.body_names)
+        writer.write_strings("particles/elements", "names", model.element_names)
+    warnings: list[str] = []
+    status = "complete"
+    t_compile = 0.0
+    try:
+        # First step compiles the kernels (cached on disk after the first run).
+        c0 = time.perf_counter()
+        s.phase = _phase(si, model, plan, turn_on=True)
+        turn_on_steps, turn_on_time = 0, 0.0
+        if not rc.turn_on.skip:
+            turn_on_steps, turn_on_time = _turn_on(si, s, domain, progress, wall0, warnings)
+            t_compile = 0.0
+        else:
+            s.advance(1, stop_before_drift=True)
+            turn_on_steps = 1
+        t_compile = time.perf_counter() - c0 if turn_on_steps <= TURN_ON_CHUNK else 0.0
+        s.vx[:] = 0.0
+        s.vy[:] = 0.0
+        s.om[:] = 0.0
+        s.vxp[:] = 0.0
+        s.vyp[:] = 0.0
+        s.omp[:] = 0.0
+        s.diss[:] = 0.0
+        s.work[:] = 0.0
+        s.phase = _phase(si, model, plan, turn_on=False)
+        recs, frames = build_recorders(si, s, writer)
+        status = _dynamic(si, s, recs, frames, domain, progress, should_stop, wall0)
+    except NumericalInstability as exc:
+        if writer is not None:
+            writer.write_summary({"status": "incomplete", "diagnosis": exc.report})
+            writer.close(status="incomplete", diagnosis=json.dumps(exc.report, default=str))
+        raise
+    except BaseException as exc:
+        if writer is not None:
+            writer.close(status="incomplete", diagnosis=repr(exc))
+        raise
+    wall = time.perf_counter() - wall0
+    total_steps = s.step
+    summary = RunSummary(
+        status=status, path=str(out) if out is not None else None, n_discs=model.n_discs,
+        n_elements=model.n_elements, dt=dt, dt_critical=dtc, steps=total_steps - turn_on_steps,
+        turn_on_steps=turn_on_steps, turn_on_time=turn_on_time, wall_time=wall,
+        compile_time=t_compile,
+        particle_steps_per_second=model.n_discs * total_steps / max(wall - t_compile, 1e-9),
+        rebuilds=s.rebuilds, removed_discs=s.removed, recorders={k: r.summary() for k, r in recs.items()},
+        warnings=warnings,
+    )
+    if writer is not None:
+        writer.write_summary({k: v for k, v in summary.as_dict().items() if k != "path"})
+        writer.close(status=status)
+    return summary
+
+
+def _turn_on(si: Scene, s: Stepper, domain: tuple[float, float, float, float],
+             progress: Callable[[Progress], None] | None, wall0: float,
+             warnings: list[str]) -> tuple[int, float]:
+    to = si.run.turn_on
+    free = s.free.astype(bool)
+    if not free.any():
+        s.advance(1, stop_before_drift=True)
+        return 1, s.dt
+    y0 = float((s.y - s.r).min())
+    n_max = max(1, int(math.ceil(to.max_time / s.dt)))
+    steps = 0
+    ratio = math.inf
+    overlap = 0.0
+    while steps < n_max:
+        k = min(TURN_ON_CHUNK, n_max - steps)
+        s.advance(k, stop_before_drift=True)
+        steps += k
+        t = steps * s.dt
+        _watchdog(s, domain, t, "turn-on")
+        free = s.free.astype(bool)
+        ke = s.kinetic_energy()
+        pe = float(np.sum((s.y[free] - y0) / s.inv_m[free]) * s.model.gravity)
+        ratio = abs(ke) / max(pe, 1e-300)
+        overlap = s.max_overlap()[0]
+        if progress is not None:
+            progress(Progress("turn-on", t, to.max_time, steps, time.perf_counter() - wall0,
+                              0.1 * min(1.0, t / to.max_time)))
+        if ratio < to.energy_ratio and overlap <= to.max_overlap and steps >= 2 * TURN_ON_CHUNK:
+            return steps, t
+    if overlap > to.max_overlap:
+        raise TurnOnFailed(
+            f"turn-on did not settle in {to.max_time} s: overlaps still reach {overlap:.3g} of "
+            f"the smaller radius (limit run.turn_on.max_overlap = {to.max_overlap})",
+            {"phase": "turn-on", "quantity": "overlap / radius", "value": overlap,
+             "limit": to.max_overlap, "time": steps * s.dt, "time_step": s.dt,
+             "fix": "stiffen the materials, or raise run.turn_on.max_time"})
+    warnings.append(f"turn-on reached max_time {to.max_time} s with KE/PE = {ratio:.3g} "
+                    f"(target {to.energy_ratio:g}); the model may not be fully at rest")
+    return steps, steps * s.dt
+
+
+def _dynamic(si: Scene, s: Stepper, recs: dict[str, Any], frames: Any,
+             domain: tuple[float, float, float, float],
+             progress: Callable[[Progress], None] | None,
+             should_stop: Callable[[], bool] | None, wall0: float) -> str:
+    dt = s.dt
+    n_total = int(math.ceil(si.run.duration / dt - 1e-9))
+    k_sample = max(1, int(round(si.outputs.sample_interval / dt)))
+    k_frame = (max(1, int(round(si.outputs.frames.interval / dt)))
+               if si.outputs.frames is not None else 0)
+    releases: dict[int, list[int]] = {}
+    for d in si.disturbances:
+        if d.kind == "release":
+            k = int(round(d.time / dt))
+            ids = [s.model.body_names.index(b) for b in d.bodies]
+            releases.setdefault(k, []).extend(ids)
+    remove = si.domain is not None and si.domain.on_exit == "remove"
+    step0 = s.step - 1  # the turn-on ended before a drift: positions are those of step0
+
+    def record(n: int) -> None:
+        t = n * dt
+        if n % k_sample == 0:
+            for r in recs.values():
+                r.sample(s, t, n)
+        if k_frame and n % k_frame == 0 and frames is not None:
+            frames.sample(s, t, n)
+
+    if 0 in releases:
+        s.release(releases.pop(0))
+    record(0)
+    n = 0
+    last_report = 0.0
+    while n < n_total:
+        nxt = min(n_total, (n // k_sample + 1) * k_sample)
+        if k_frame:
+            nxt = min(nxt, (n // k_frame + 1) * k_frame)
+        for k in releases:
+            if n < k < nxt:
+                nxt = k
+        s.advance(nxt - n, stop_before_drift=True)
+        n = nxt
+        assert s.step - 1 - step0 == n
+        t = n * dt
+        _watchdog(s, domain, t, "dynamic", remove)
+        if n in releases:
+            s.release(releases.pop(n))
+        record(n)
+        now = time.perf_counter()
+        if progress is not None and (now - last_report > 0.1 or n >= n_total):
+            last_report = now
+            progress(Progress("dynamic", t, si.run.duration, n, now - wall0,
+                              0.1 + 0.9 * n / n_total))
+        if should_stop is not None and should_stop():
+            return "cancelled"
+    return "complete"

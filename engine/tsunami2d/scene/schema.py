@@ -1,0 +1,331 @@
+"""The scene: everything a user writes by hand to describe one analysis.
+
+Contract: :class:`Scene` is a pydantic v2 model, loadable from JSON, in the unit system named by
+``units`` ("SI" or "US": ft, lbf, s, pcf, psf). Field-level checks (signs, shapes, convexity) are
+done by pydantic; cross-references (material names, element names, bodies inside the domain,
+overlapping fixed zones) by :func:`tsunami2d.scene.validate.check_scene`, which raises the same
+``pydantic.ValidationError`` with the location of the offending field. Conversion to SI is done
+once by :func:`tsunami2d.scene.to_si`; the engine below never sees US units.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ..units import Dim
+
+Length = Annotated[float, Dim("length")]
+Point = tuple[float, float]
+Points = Annotated[list[Point], Dim("length")]
+PositiveLength = Annotated[float, Field(gt=0), Dim("length")]
+NonNegStress = Annotated[float, Field(ge=0), Dim("stress")]
+Duration = Annotated[float, Field(gt=0), Dim("time")]
+Ratio = Annotated[float, Field(ge=0)]
+
+
+class _Model(BaseModel):
+    # A typo in a hand-written scene must be an error, not a silently ignored key.
+    model_config = ConfigDict(extra="forbid", frozen=False)
+
+
+class Material(_Model):
+    """Contact properties of a zone's coating of springs (paper Fig. 1).
+
+    The contact stiffness of two zones is the two coatings in series, k = k1 k2 / (k1 + k2).
+    Give ``normal_stiffness``/``shear_stiffness`` directly (force per length, for the scene's
+    thickness), or ``bulk_modulus``/``shear_modulus`` (stress), from which k_n = K t and
+    k_s = G t (the PFC2D linear-contact convention A/L = t for two equal discs).
+    """
+
+    unit_weight: Annotated[float | None, Field(gt=0), Dim("unit_weight")] = Field(
+        None, description="Total unit weight (N/m^3 or pcf). Give this or density."
+    )
+    density: Annotated[float | None, Field(gt=0), Dim("density")] = Field(
+        None, description="Mass density (kg/m^3 or slug/ft^3). Give this or unit_weight."
+    )
+    normal_stiffness: Annotated[float | None, Field(gt=0), Dim("stiffness")] = Field(
+        None, description="Normal spring of the coating, force/length (N/m or lbf/ft)."
+    )
+    shear_stiffness: Annotated[float | None, Field(ge=0), Dim("stiffness")] = Field(
+        None, description="Shear spring of the coating (default: normal_stiffness)."
+    )
+    bulk_modulus: Annotated[float | None, Field(gt=0), Dim("stress")] = Field(
+        None, description="Small-strain bulk modulus; k_n = K * thickness."
+    )
+    shear_modulus: Annotated[float | None, Field(ge=0), Dim("stress")] = Field(
+        None, description="Small-strain shear modulus; k_s = G * thickness."
+    )
+    friction_angle: Annotated[float, Field(ge=0, lt=90), Dim("angle")] = Field(
+        0.0, description="Mohr-Coulomb friction angle, degrees."
+    )
+    cohesion: NonNegStress = Field(
+        0.0,
+        description="Cohesion (Pa or psf) acting on a contact area of 2 r_min t; the paper "
+        "models the viscosity of water by a cohesion value.",
+    )
+    envelope: Annotated[list[tuple[float, float]] | None, Dim("stress")] = Field(
+        None,
+        description="Curved Mohr-Coulomb envelope: [[normal stress, shear strength], ...] with "
+        "normal stress increasing from 0; replaces friction_angle and cohesion when given.",
+    )
+
+    @model_validator(mode="after")
+    def _one_of_each(self) -> Material:
+        if (self.unit_weight is None) == (self.density is None):
+            raise ValueError("give exactly one of unit_weight or density")
+        if self.normal_stiffness is None and self.bulk_modulus is None:
+            raise ValueError("give normal_stiffness (force/length) or bulk_modulus (stress)")
+        if self.normal_stiffness is not None and self.bulk_modulus is not None:
+            raise ValueError("give normal_stiffness or bulk_modulus, not both")
+        if self.envelope is not None:
+            env = self.envelope
+            if len(env) < 2 or len(env) > 8:
+                raise ValueError("envelope needs 2 to 8 [normal stress, shear strength] points")
+            sig = [p[0] for p in env]
+            if sig[0] != 0 or any(b <= a for a, b in zip(sig, sig[1:], strict=False)):
+                raise ValueError("envelope normal stresses must start at 0 and increase")
+            if any(p[1] < 0 for p in env):
+                raise ValueError("envelope shear strengths must be >= 0")
+        return self
+
+
+class PairOverride(_Model):
+    """Properties of the contact between two named materials (e.g. water-rock friction)."""
+
+    materials: tuple[str, str]
+    friction_angle: Annotated[float | None, Field(ge=0, lt=90), Dim("angle")] = None
+    cohesion: Annotated[float | None, Field(ge=0), Dim("stress")] = None
+    normal_damping: Ratio | None = Field(None, description="Fraction of critical, normal dashpot.")
+    shear_damping: Ratio | None = Field(None, description="Fraction of critical, shear dashpot.")
+
+
+class Fill(_Model):
+    """A polygon filled with discs of one nominal radius."""
+
+    polygon: Points = Field(min_length=3, description="Corners of a simple polygon.")
+    radius: PositiveLength
+    packing: Literal["square", "hex", "polydisperse"] = "hex"
+    polydispersity: Annotated[float, Field(ge=0, lt=0.9)] = Field(
+        0.0, description="Radii uniform in [r(1-p), r]; default 0.2 for 'polydisperse'."
+    )
+    angle: Annotated[float, Dim("angle")] = Field(0.0, description="Lattice rotation, degrees.")
+    origin: Annotated[Point | None, Dim("length")] = None
+    clearance: Annotated[float, Field(ge=0), Dim("length")] = 0.0
+    seed: int = 0
+
+
+Role = Literal["water", "rock", "slide", "impactor"]
+ROLE_CODES: dict[str, int] = {"water": 0, "rock": 1, "slide": 2, "impactor": 3}
+
+
+class DiscBody(_Model):
+    """A named body of discs: water, rock, landslide or impactor."""
+
+    name: str = Field(min_length=1)
+    material: str
+    role: Role
+    fill: Fill | None = None
+    discs: Annotated[list[tuple[float, float, float]] | None, Dim("length")] = Field(
+        None, description="Explicit discs [[x, y, r], ...]."
+    )
+    hold_during_turn_on: bool = Field(
+        False, description="Held fixed while gravity is turned on (e.g. rock on a slope)."
+    )
+
+    @model_validator(mode="after")
+    def _fill_or_discs(self) -> DiscBody:
+        if (self.fill is None) == (self.discs is None):
+            raise ValueError("give exactly one of fill (a polygon and radius) or discs")
+        if self.discs is not None:
+            if not self.discs:
+                raise ValueError("discs is empty")
+            for k, d in enumerate(self.discs):
+                if d[2] <= 0:
+                    raise ValueError(f"discs[{k}] has radius {d[2]}; radii must be > 0")
+        return self
+
+
+class Element(_Model):
+    """A quadrilateral element of the basal topography or a structure (kinematic: it moves
+    only as prescribed; by default it is fixed)."""
+
+    name: str = Field(min_length=1)
+    material: str
+    corners: Annotated[list[Point], Field(min_length=4, max_length=4), Dim("length")]
+    role: Literal["base", "structure"] = "base"
+
+    @field_validator("corners")
+    @classmethod
+    def _convex(cls, corners: list[Point]) -> list[Point]:
+        from ..geometry import is_convex
+
+        import numpy as np
+
+        if not is_convex(np.asarray(corners, dtype=float)):
+            raise ValueError(
+                "the 4 corners do not form a convex quadrilateral (check their order and that "
+                "no three are collinear); split a concave shape into convex elements"
+            )
+        return corners
+
+
+class Domain(_Model):
+    """The box zones must stay in; a zone leaving it is a numerical failure."""
+
+    xmin: Length
+    xmax: Length
+    ymin: Length
+    ymax: Length
+    on_exit: Literal["error", "remove"] = Field(
+        "error",
+        description="A disc leaving the domain stops the run ('error'), or is removed from the "
+        "analysis and counted in the summary ('remove': spray thrown clear of the model).",
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Domain:
+        if not (self.xmax > self.xmin and self.ymax > self.ymin):
+            raise ValueError("need xmin < xmax and ymin < ymax")
+        return self
+
+
+class LocalDamping(_Model):
+    normal: Ratio = Field(0.0, description="Normal dashpot, fraction of critical.")
+    shear: Ratio = Field(0.0, description="Shear dashpot, fraction of critical.")
+
+
+class Damping(_Model):
+    """Local (contact dashpots on relative velocity) and global (dashpots from each zone to the
+    inertial frame, force = -alpha m v) viscous damping (paper section 2.1.5)."""
+
+    local: LocalDamping = LocalDamping()
+    global_: Annotated[float, Field(ge=0, alias="global"), Dim("rate")] = Field(
+        0.0, alias="global", description="Mass-proportional coefficient alpha, 1/s."
+    )
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+class TurnOn(_Model):
+    """Gravity turn-on to equilibrium, with held bodies fixed, before the dynamic analysis."""
+
+    max_time: Duration = Field(30.0, description="Simulated time limit of turn-on, s.")
+    energy_ratio: Annotated[float, Field(gt=0)] = Field(
+        1e-5, description="Stop when kinetic energy / gravitational potential energy (above "
+        "the lowest zone) falls below this."
+    )
+    local_damping: Annotated[float, Field(ge=0, lt=1)] = Field(
+        0.7,
+        description="Cundall's non-viscous local damping during turn-on only: a fraction of "
+        "each zone's unbalanced force opposing its motion (0.7 as in PFC); it settles a "
+        "model quickly without slowing its sinking under gravity.",
+    )
+    global_damping: Annotated[float, Field(ge=0), Dim("rate")] = Field(
+        0.0, description="Extra viscous global damping during turn-on only, 1/s."
+    )
+    max_overlap: Annotated[float, Field(gt=0, lt=1)] = Field(
+        0.05, description="Turn-on does not finish while any overlap exceeds this fraction of "
+        "the smaller radius."
+    )
+    skip: bool = Field(False, description="Start the dynamic analysis from the given geometry.")
+
+
+class RunControl(_Model):
+    gravity: Annotated[float | None, Field(ge=0), Dim("acceleration")] = Field(
+        None, description="Magnitude acting in -y (default: standard gravity in scene units)."
+    )
+    duration: Duration = Field(description="Dynamic analysis duration, s.")
+    time_step: Literal["auto"] | Annotated[float, Field(gt=0)] = "auto"
+    safety_factor: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.2, description="Time step as a fraction of the critical time step sqrt(m/k)."
+    )
+    turn_on: TurnOn = TurnOn()
+
+
+class Runup(_Model):
+    """Run-up on a named shore: the highest water contact on these elements, above still water."""
+
+    name: str = Field(min_length=1)
+    elements: list[str] = Field(min_length=1)
+    still_water_level: Length | None = Field(
+        None, description="Default: measured from the settled water at the end of turn-on."
+    )
+    direction: Literal[1, -1] = Field(1, description="+1: the shore rises towards +x.")
+
+
+class Wall(_Model):
+    """Record the forces on an element (per unit width) and its moment about a point."""
+
+    element: str
+    moment_point: Annotated[Point | None, Dim("length")] = Field(
+        None, description="Default: the element's lowest corner on the side away from the water."
+    )
+    face_normal: tuple[float, float] | None = Field(
+        None, description="Outward normal of the loaded face (default: faces the water)."
+    )
+
+
+class Gauges(_Model):
+    x: Annotated[list[float], Field(min_length=1), Dim("length")]
+    width: Annotated[float | None, Field(gt=0), Dim("length")] = Field(
+        None, description="Width of the column sampled at each station (default 2 r_water)."
+    )
+
+
+class Frames(_Model):
+    interval: Duration
+    velocity: bool = True
+
+
+class Outputs(_Model):
+    """Only what is listed here is recorded."""
+
+    sample_interval: Duration = Field(0.05, description="Sampling of the time series, s.")
+    runup: list[Runup] = []
+    gauges: Gauges | None = None
+    walls: list[Wall] = []
+    frames: Frames | None = None
+    energy: bool = False
+
+
+class Release(_Model):
+    """Set held bodies free at a time of the dynamic analysis (rockfall, landslide)."""
+
+    kind: Literal["release"]
+    bodies: list[str] = Field(min_length=1)
+    time: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+
+
+Disturbance = Annotated[Release, Field(discriminator="kind")]
+
+
+class Scene(_Model):
+    """One Tsunami2D analysis: zones, materials, damping, run control, disturbances, outputs."""
+
+    name: str = "scene"
+    description: str = ""
+    units: Literal["SI", "US"] = "SI"
+    thickness: PositiveLength = Field(1.0, description="Out-of-plane thickness of every zone.")
+    domain: Domain | None = Field(None, description="Default: the model's box, enlarged.")
+    materials: dict[str, Material] = Field(min_length=1)
+    pairs: list[PairOverride] = []
+    bodies: list[DiscBody] = Field(min_length=1)
+    elements: list[Element] = []
+    damping: Damping = Damping()
+    run: RunControl
+    disturbances: list[Disturbance] = []
+    outputs: Outputs = Outputs()
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> Scene:
+        for what, names in (
+            ("bodies", [b.name for b in self.bodies]),
+            ("elements", [e.name for e in self.elements]),
+        ):
+            seen: set[str] = set()
+            for n in names:
+                if n in seen:
+                    raise ValueError(f"{what}: the name {n!r} is used twice; names must be unique")
+                seen.add(n)
+        return self

@@ -1,0 +1,113 @@
+"""Cross-field checks of a scene that pydantic's per-field validation cannot see.
+
+Contract: :func:`check_scene` raises ``pydantic.ValidationError`` (the same type as field errors, so
+the service answers both with HTTP 422) where every error carries the location of the offending
+field, e.g. ``("bodies", 1, "material")``, and a message that says how to fix it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from ..geometry import convex_polygons_overlap
+from .schema import Scene
+
+
+class _Errors:
+    def __init__(self) -> None:
+        self.items: list[InitErrorDetails] = []
+
+    def add(self, loc: tuple[str | int, ...], msg: str, value: Any) -> None:
+        self.items.append(
+            InitErrorDetails(
+                type=PydanticCustomError("scene_check", msg), loc=loc, input=value
+            )
+        )
+
+
+def _body_points(scene: Scene, k: int) -> np.ndarray:
+    b = scene.bodies[k]
+    if b.fill is not None:
+        return np.asarray(b.fill.polygon, dtype=float)
+    assert b.discs is not None
+    d = np.asarray(b.discs, dtype=float)
+    return np.concatenate([d[:, :2] - d[:, 2:3], d[:, :2] + d[:, 2:3]])
+
+
+def check_scene(scene: Scene) -> Scene:
+    """Check references between parts of ``scene``; return it unchanged or raise
+    ``pydantic.ValidationError`` listing every problem with its location."""
+    err = _Errors()
+    mats = sorted(scene.materials)
+    body_names = [b.name for b in scene.bodies]
+    elem_names = [e.name for e in scene.elements]
+
+    def need_material(loc: tuple[str | int, ...], name: str) -> None:
+        if name not in scene.materials:
+            err.add(loc, f"unknown material {name!r}; define it under 'materials' or use one of "
+                    f"{mats}", name)
+
+    for i, b in enumerate(scene.bodies):
+        need_material(("bodies", i, "material"), b.material)
+    for i, e in enumerate(scene.elements):
+        need_material(("elements", i, "material"), e.material)
+    for i, p in enumerate(scene.pairs):
+        for k, m in enumerate(p.materials):
+            need_material(("pairs", i, "materials", k), m)
+
+    def need_element(loc: tuple[str | int, ...], name: str) -> None:
+        if name not in elem_names:
+            err.add(loc, f"unknown element {name!r}; name one of {elem_names}", name)
+
+    for i, r in enumerate(scene.outputs.runup):
+        for k, name in enumerate(r.elements):
+            need_element(("outputs", "runup", i, "elements", k), name)
+    for i, w in enumerate(scene.outputs.walls):
+        need_element(("outputs", "walls", i, "element"), w.element)
+
+    held = {b.name for b in scene.bodies if b.hold_during_turn_on}
+    for i, d in enumerate(scene.disturbances):
+        if d.kind == "release":
+            for k, name in enumerate(d.bodies):
+                loc = ("disturbances", i, "bodies", k)
+                if name not in body_names:
+                    err.add(loc, f"unknown body {name!r}; name one of {body_names}", name)
+                elif name not in held:
+                    err.add(loc, f"body {name!r} is not held during turn-on, so there is nothing "
+                            "to release; set its hold_during_turn_on to true", name)
+            if d.time > scene.run.duration:
+                err.add(("disturbances", i, "time"), f"release at t = {d.time} s is after the "
+                        f"end of the analysis ({scene.run.duration} s)", d.time)
+
+    if scene.domain is not None:
+        dom = scene.domain
+        for i in range(len(scene.bodies)):
+            pts = _body_points(scene, i)
+            if (pts[:, 0].min() < dom.xmin or pts[:, 0].max() > dom.xmax
+                    or pts[:, 1].min() < dom.ymin or pts[:, 1].max() > dom.ymax):
+                err.add(("bodies", i), f"body {scene.bodies[i].name!r} lies partly outside the "
+                        "domain; enlarge 'domain' or move the body", scene.bodies[i].name)
+        for i, e in enumerate(scene.elements):
+            c = np.asarray(e.corners)
+            if (c[:, 0].min() < dom.xmin or c[:, 0].max() > dom.xmax
+                    or c[:, 1].min() < dom.ymin or c[:, 1].max() > dom.ymax):
+                err.add(("elements", i, "corners"), f"element {e.name!r} lies partly outside "
+                        "the domain; enlarge 'domain' or move the element", e.name)
+
+    # Fixed elements that interpenetrate would push discs out of both at once.
+    polys = [np.asarray(e.corners, dtype=float) for e in scene.elements]
+    for i in range(len(polys)):
+        for j in range(i + 1, len(polys)):
+            size = min(np.ptp(polys[i], axis=0).max(), np.ptp(polys[j], axis=0).max())
+            if convex_polygons_overlap(polys[i], polys[j], 1e-6 * size):
+                err.add(("elements", j, "corners"), f"element {elem_names[j]!r} overlaps "
+                        f"element {elem_names[i]!r}; adjacent elements may share an edge or a "
+                        "corner but not overlap", elem_names[j])
+
+    if err.items:
+        raise ValidationError.from_exception_data("Scene", err.items)
+    return scene

@@ -1,0 +1,289 @@
+"""The stepper: owns the working state and advances it step by step through the kernels.
+
+Contract: a :class:`Stepper` holds the disc arrays (re-sorted by cell at each neighbour-list
+rebuild; ``gid`` maps back to generation order), the lists, the contact histories and the
+per-disc energy accumulators. :meth:`Stepper.advance` runs whole steps; with
+``stop_before_drift`` the last step stops after its kick, so that positions, forces and the
+energy terms all refer to the same instant t_n for the recorders. The plan's flags pick which
+kernels and branches run. No Python loop touches a disc or a contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import contacts, integrate, neighbors
+from .model import Model
+from .plan import Plan
+
+F64 = np.ndarray
+
+
+@dataclass
+class Phase:
+    """Damping of a phase: global viscous alpha (1/s), Cundall local fraction, dashpot ratios."""
+
+    alpha_global: float
+    alpha_local: float
+    zn: F64
+    zs: F64
+    damped: bool
+
+
+class Stepper:
+    """Working state of one analysis and the step loop (SI units)."""
+
+    _PER_DISC = ("x", "y", "th", "vx", "vy", "om", "r", "inv_m", "inv_i", "mat", "free", "gid",
+                 "role", "body", "diss", "work", "fx", "fy", "tq")
+
+    def __init__(self, model: Model, plan: Plan, dt: float, skin: float | None = None) -> None:
+        self.model = model
+        self.plan = plan
+        self.dt = float(dt)
+        n = model.n_discs
+        self.n = n
+        self.x = model.x.copy()
+        self.y = model.y.copy()
+        self.th = np.zeros(n)
+        self.vx = np.zeros(n)
+        self.vy = np.zeros(n)
+        self.om = np.zeros(n)
+        self.r = model.r.copy()
+        self.inv_m = 1.0 / model.mass
+        self.inv_i = 1.0 / model.inertia
+        self.mat = model.mat.copy()
+        self.free = (~model.held).astype(np.uint8)
+        self.gid = np.arange(n, dtype=np.int64)
+        self.role = model.role.copy()
+        self.body = model.body.copy()
+        self.diss = np.zeros(n)
+        self.work = np.zeros(n)
+        self.fx = np.zeros(n)
+        self.fy = np.zeros(n)
+        self.tq = np.zeros(n)
+        self.vxp = np.zeros(n)
+        self.vyp = np.zeros(n)
+        self.omp = np.zeros(n)
+        self.corners = model.corners.copy()
+        ne = model.n_elements
+        self.ecen = self.corners.mean(axis=1) if ne else np.zeros((0, 2))
+        self.evel = np.zeros((ne, 2))
+        self.eom = np.zeros(ne)
+        self.t = model.tables
+        self.frictional = plan["disc_disc_shear"]
+        self.frictional_e = plan["disc_element_shear"]
+        self.rotate = plan["rotation"]
+        self.store_element_forces = plan["record_walls"]
+        self.track = plan["record_energy"]
+        rmax = float(self.r.max())
+        self.skin = float(skin) if skin is not None else 0.3 * rmax
+        self.cell = 2.0 * rmax + self.skin
+        self.nchunks = max(1, min(n, 8 * numba.get_num_threads()))
+        self.disp2 = np.zeros(self.nchunks)
+        self.step = 0  # completed kicks
+        self.drift_pending = False
+        self.rebuilds = 0
+        self.removed = 0
+        self.phase = Phase(0.0, 0.0, self.t.zn, self.t.zs, plan["local_damping"])
+        self.ehist = np.zeros(0)
+        self.hist = np.zeros(0)
+        self._rebuild(first=True)
+
+    # -- neighbour lists -------------------------------------------------------------------
+    def _rebuild(self, first: bool = False) -> None:
+        ne = self.corners.shape[0]
+        if not first and self.frictional:
+            old_pkeys, old_psign = neighbors.pair_keys(self.pairs.row_start, self.pairs.pair_j,
+                                                       self.gid, self.n)
+            old_hist = self.hist * old_psign
+        if not first and self.frictional_e and ne:
+            old_ekeys = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
+            old_ehist = self.ehist
+        if ne:
+            lo = self.corners.reshape(-1, 2).min(axis=0)
+            hi = self.corners.reshape(-1, 2).max(axis=0)
+            box = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+        else:
+            box = (float(self.x.min()), float(self.y.min()), float(self.x.max()),
+                   float(self.y.max()))
+        self.grid = neighbors.make_grid(self.x, self.y, self.cell, box)
+        perm, cell_start = neighbors.cell_order(self.x, self.y, self.grid)
+        for name in self._PER_DISC:
+            setattr(self, name, getattr(self, name)[perm])
+        self.pairs = neighbors.build_pairs(self.x, self.y, self.r, cell_start, self.grid, self.skin)
+        npairs = self.pairs.pair_j.size
+        self.pfx = np.zeros(npairs)
+        self.pfy = np.zeros(npairs)
+        self.pft = np.zeros(npairs)
+        if self.frictional:
+            keys, sign = neighbors.pair_keys(self.pairs.row_start, self.pairs.pair_j, self.gid,
+                                             self.n)
+            self.hist = (np.zeros(npairs) if first
+                         else neighbors.carry_history(old_pkeys, old_hist, keys) * sign)
+        else:
+            self.hist = np.zeros(npairs)
+        self.cand = neighbors.build_element_candidates(self.x, self.y, self.r, self.corners,
+                                                       self.grid, self.skin)
+        nc = self.cand.elem.size
+        if self.frictional_e and ne and not first:
+            keys_e = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
+            self.ehist = neighbors.carry_history(old_ekeys, old_ehist, keys_e)
+        else:
+            self.ehist = np.zeros(nc)
+        self.efx = np.zeros(nc)
+        self.efy = np.zeros(nc)
+        self.eqx = np.zeros(nc)
+        self.eqy = np.zeros(nc)
+        self.x_ref = self.x.copy()
+        self.y_ref = self.y.copy()
+        self.rebuilds += 0 if first else 1
+
+    def _check_lists(self) -> None:
+        d = math.sqrt(float(self.disp2.max()))
+        if 2.0 * d > self.skin:
+            self._rebuild()
+
+    # -- stepping ----------------------------------------------------------------------------
+    def forces(self) -> None:
+        """Contact forces at the current positions (pair rows and element contacts)."""
+        t = self.t
+        p = self.phase
+        contacts.disc_pairs(
+            self.x, self.y, self.vx, self.vy, self.om, self.r, self.inv_m, self.mat,
+            self.pairs.row_start, self.pairs.pair_j,
+            t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig, t.env_tau,
+            self.model.thickness, self.dt, self.frictional, p.damped, self.track,
+            self.hist, self.pfx, self.pfy, self.pft, self.fx, self.fy, self.tq, self.diss,
+        )
+        if self.corners.shape[0]:
+            contacts.disc_elements(
+                self.x, self.y, self.vx, self.vy, self.om, self.r, self.inv_m, self.mat,
+                self.cand.start, self.cand.elem, self.corners, self.ecen, self.evel, self.eom,
+                self.model.emat, t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig,
+                t.env_tau, self.model.thickness, self.dt, self.frictional_e, p.damped,
+                self.track, self.store_element_forces, self.ehist, self.efx, self.efy,
+                self.eqx, self.eqy, self.fx, self.fy, self.tq, self.diss, self.work,
+            )
+
+    def _kick(self, drift: bool, save_prev: bool) -> None:
+        p = self.phase
+        integrate.gather_kick_drift(
+            self.nchunks, self.x, self.y, self.th, self.vx, self.vy, self.om, self.r,
+            self.inv_m, self.inv_i, self.free, self.pairs.trow_start, self.pairs.tpair,
+            self.pfx, self.pfy, self.pft, self.fx, self.fy, self.tq, self.model.gravity,
+            self.dt, p.alpha_global, p.alpha_local, self.rotate, self.frictional, drift,
+            save_prev, self.vxp, self.vyp, self.omp, self.x_ref, self.y_ref, self.track,
+            self.diss, self.disp2,
+        )
+
+    def advance(self, nsteps: int, stop_before_drift: bool = False) -> None:
+        """Run ``nsteps`` steps. With ``stop_before_drift`` the state afterwards is that of the
+        instant t_n = step * dt of the last force evaluation (for recording)."""
+        for s in range(nsteps):
+            if self.drift_pending:
+                integrate.drift_only(self.nchunks, self.x, self.y, self.th, self.vx, self.vy,
+                                     self.om, self.free, self.dt, self.x_ref, self.y_ref,
+                                     self.disp2)
+                self.drift_pending = False
+                self._check_lists()
+            self.forces()
+            hold = stop_before_drift and s == nsteps - 1
+            self._kick(drift=not hold, save_prev=hold)
+            self.step += 1
+            if hold:
+                self.drift_pending = True
+            else:
+                self._check_lists()
+
+    @property
+    def time_of_positions(self) -> float:
+        """Time of the current positions, s (relative to the start of the phase's step count)."""
+        return (self.step - 1 if self.drift_pending else self.step) * self.dt
+
+    # -- views for recorders -----------------------------------------------------------------
+    def by_gid(self, a: F64) -> F64:
+        """Per-disc array ``a`` in generation order."""
+        out = np.empty_like(a)
+        out[self.gid] = a
+        return out
+
+    def kinetic_energy(self) -> float:
+        """KE at t_n, J: m v(n-1/2).v(n+1/2)/2, right after a ``stop_before_drift`` step."""
+        m = 1.0 / self.inv_m
+        ke = 0.5 * np.sum(m * (self.vx * self.vxp + self.vy * self.vyp))
+        if self.rotate:
+            ke += 0.5 * np.sum(self.om * self.omp / self.inv_i)
+        return float(ke)
+
+    def potential_energy(self, y0: float = 0.0) -> float:
+        """Gravitational potential energy relative to elevation ``y0``, J."""
+        return float(np.sum((self.y - y0) / self.inv_m) * self.model.gravity)
+
+    def elastic_energy(self) -> float:
+        """Energy in the normal and shear springs at the current positions, J."""
+        return float(_elastic(self))
+
+    def max_overlap(self) -> tuple[float, int, int]:
+        """Largest disc-disc overlap / smaller radius, and the gids of that pair."""
+        ratio, partner = contacts.max_overlap_ratio(self.x, self.y, self.r,
+                                                    self.pairs.row_start, self.pairs.pair_j)
+        if ratio.size == 0:
+            return 0.0, -1, -1
+        i = int(np.argmax(ratio))
+        j = int(partner[i])
+        return float(ratio[i]), int(self.gid[i]), int(self.gid[j]) if j >= 0 else -1
+
+    def remove(self, mask: np.ndarray) -> float:
+        """Take the discs in ``mask`` out of the analysis (held, role -1, no velocity); return
+        their kinetic energy, J, which the energy budget books as dissipated."""
+        mask = mask & (self.role >= 0)
+        ke = 0.5 * float(np.sum((self.vx[mask] ** 2 + self.vy[mask] ** 2) / self.inv_m[mask]))
+        self.free[mask] = 0
+        self.role[mask] = -1
+        for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp):
+            a[mask] = 0.0
+        idx = np.flatnonzero(mask)
+        if idx.size:
+            self.diss[idx[0]] += ke
+        self.removed += int(idx.size)
+        return ke
+
+    def release(self, body_ids: list[int]) -> None:
+        """Set the discs of these bodies free (they integrate from the next step)."""
+        mask = np.isin(self.body, body_ids)
+        self.free[mask] = 1
+
+
+def _elastic(s: Stepper) -> float:
+    t = s.t
+    rs = s.pairs.row_start
+    pj = s.pairs.pair_j
+    i = np.repeat(np.arange(s.n), np.diff(rs))
+    j = pj.astype(np.int64)
+    d = np.hypot(s.x[j] - s.x[i], s.y[j] - s.y[i])
+    ov = np.maximum(s.r[i] + s.r[j] - d, 0.0)
+    kn = t.kn[s.mat[i], s.mat[j]]
+    e = 0.5 * np.sum(kn * ov * ov)
+    if s.frictional:
+        ks = t.ks[s.mat[i], s.mat[j]]
+        ok = ks > 0
+        e += 0.5 * np.sum(s.hist[ok] ** 2 / ks[ok])
+    if s.corners.shape[0] and s.cand.elem.size:
+        ci = np.repeat(np.arange(s.n), np.diff(s.cand.start))
+        ce = s.cand.elem.astype(np.int64)
+        ov_e = _element_overlaps(s, ci, ce)
+        kne = t.kn[s.mat[ci], s.model.emat[ce]]
+        e += 0.5 * np.sum(kne * ov_e * ov_e)
+        if s.frictional_e:
+            kse = t.ks[s.mat[ci], s.model.emat[ce]]
+            ok = kse > 0
+            e += 0.5 * np.sum(s.ehist[ok] ** 2 / kse[ok])
+    return float(e)
+
+
+def _element_overlaps(s: Stepper, ci: np.ndarray, ce: np.ndarray) -> np.ndarray:
+    return contacts.element_overlaps(s.x, s.y, s.r, ci, ce, s.corners)
