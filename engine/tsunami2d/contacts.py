@@ -20,17 +20,18 @@ whether the frictional (shear) branch and the dashpots run at all.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
 
 # fastmath without nnan/ninf: the watchdog's NaN checks must survive optimisation.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-_JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+_JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 
 
 @nb.njit(inline="always", **_JIT)
-def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau):  # type: ignore[no-untyped-def]
+def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau):
     """Largest shear force a contact carries, N: c A + fn tan(phi), or tau(sigma) A."""
     area = 2.0 * rmin * thickness
     if env_n == 0:
@@ -50,7 +51,7 @@ def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau):  # ty
 
 
 @nb.njit(inline="always", **_JIT)
-def shear_update(s, vt, dt, ks, cs, fmax):  # type: ignore[no-untyped-def]
+def shear_update(s, vt, dt, ks, cs, fmax):
     """New spring force and total shear force (spring + dashpot) after Coulomb capping; and the
     energy the cap dissipated, J."""
     s_trial = s + ks * vt * dt
@@ -66,10 +67,40 @@ def shear_update(s, vt, dt, ks, cs, fmax):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(parallel=True, **_JIT)
-def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j,
-               kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau,
-               thickness, dt, frictional, damped, track,
-               hist, pfx, pfy, pft, fx, fy, tq, diss):  # type: ignore[no-untyped-def]
+def disc_pairs(
+    x,
+    y,
+    vx,
+    vy,
+    om,
+    r,
+    inv_m,
+    mat,
+    row_start,
+    pair_j,
+    kn_t,
+    ks_t,
+    mu_t,
+    coh_t,
+    zn_t,
+    zs_t,
+    env_n,
+    env_sig,
+    env_tau,
+    thickness,
+    dt,
+    frictional,
+    damped,
+    track,
+    hist,
+    pfx,
+    pfy,
+    pft,
+    fx,
+    fy,
+    tq,
+    diss,
+):
     """Forces of every listed disc pair. Writes the pair force on the first disc (pfx, pfy) and
     the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq)."""
     n = x.size
@@ -121,8 +152,16 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j,
                 cs = 0.0
                 if damped:
                     cs = 2.0 * zs_t[mi, mj] * math.sqrt(meff * ks)
-                fmax = shear_strength(fn, min(ri, r[j]), thickness, mu_t[mi, mj], coh_t[mi, mj],
-                                      env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj])
+                fmax = shear_strength(
+                    fn,
+                    min(ri, r[j]),
+                    thickness,
+                    mu_t[mi, mj],
+                    coh_t[mi, mj],
+                    env_n[mi, mj],
+                    env_sig[mi, mj],
+                    env_tau[mi, mj],
+                )
                 s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
                 hist[k] = s_new
                 if track:
@@ -143,7 +182,7 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j,
 
 
 @nb.njit(inline="always", **_JIT)
-def closest_on_quad(px, py, c):  # type: ignore[no-untyped-def]
+def closest_on_quad(px, py, c):
     """Contact of point p with convex CCW quad c (4,2): (distance, nx, ny, qx, qy), distance
     negative when p is inside (then n is the normal of the nearest edge)."""
     inside = True
@@ -193,11 +232,48 @@ def closest_on_quad(px, py, c):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(parallel=True, **_JIT)
-def disc_elements(x, y, vx, vy, om, r, inv_m, mat, estart, eelem,
-                  corners, ecen, evel, eom, emat,
-                  kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau,
-                  thickness, dt, frictional, damped, track, store,
-                  ehist, efx, efy, eqx, eqy, fx, fy, tq, diss, work):  # type: ignore[no-untyped-def]
+def disc_elements(
+    x,
+    y,
+    vx,
+    vy,
+    om,
+    r,
+    inv_m,
+    mat,
+    estart,
+    eelem,
+    corners,
+    ecen,
+    evel,
+    eom,
+    emat,
+    kn_t,
+    ks_t,
+    mu_t,
+    coh_t,
+    zn_t,
+    zs_t,
+    env_n,
+    env_sig,
+    env_tau,
+    thickness,
+    dt,
+    frictional,
+    damped,
+    track,
+    store,
+    ehist,
+    efx,
+    efy,
+    eqx,
+    eqy,
+    fx,
+    fy,
+    tq,
+    diss,
+    work,
+):
     """Add disc-element contact forces to each disc's sum. With ``store``, keep each contact's
     force on the disc and its point for wall-force recorders. ``work`` accumulates the work
     moving elements do on the disc (J) when ``track``."""
@@ -245,8 +321,16 @@ def disc_elements(x, y, vx, vy, om, r, inv_m, mat, estart, eelem,
                 cs = 0.0
                 if damped:
                     cs = 2.0 * zs_t[mi, me] * math.sqrt(meff * ks)
-                fmax = shear_strength(fn, ri, thickness, mu_t[mi, me], coh_t[mi, me],
-                                      env_n[mi, me], env_sig[mi, me], env_tau[mi, me])
+                fmax = shear_strength(
+                    fn,
+                    ri,
+                    thickness,
+                    mu_t[mi, me],
+                    coh_t[mi, me],
+                    env_n[mi, me],
+                    env_sig[mi, me],
+                    env_tau[mi, me],
+                )
                 s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
                 ehist[k] = s_new
                 # The spring resists the disc's slip: force on the disc is -fs along t.
@@ -268,7 +352,7 @@ def disc_elements(x, y, vx, vy, om, r, inv_m, mat, estart, eelem,
 
 
 @nb.njit(parallel=True, **_JIT)
-def max_overlap_ratio(x, y, r, row_start, pair_j):  # type: ignore[no-untyped-def]
+def max_overlap_ratio(x, y, r, row_start, pair_j):
     """Per disc, the largest overlap of its listed pairs over the smaller radius; and the
     partner of that pair (-1 if none). Used by turn-on and the watchdog."""
     n = x.size
@@ -286,7 +370,7 @@ def max_overlap_ratio(x, y, r, row_start, pair_j):  # type: ignore[no-untyped-de
 
 
 @nb.njit(parallel=True, **_JIT)
-def element_gaps(x, y, r, ci, ce, corners):  # type: ignore[no-untyped-def]
+def element_gaps(x, y, r, ci, ce, corners):
     """For disc ci[k] and element ce[k]: the gap (distance - r, negative = overlap, m) and
     the nearest point q on the element."""
     m = ci.size
@@ -302,7 +386,7 @@ def element_gaps(x, y, r, ci, ce, corners):  # type: ignore[no-untyped-def]
     return gap, qx, qy
 
 
-def element_overlaps(x, y, r, ci, ce, corners):  # type: ignore[no-untyped-def]
+def element_overlaps(x, y, r, ci, ce, corners):
     """Overlap (>= 0, m) of each listed disc-element couple."""
     gap, _, _ = element_gaps(x, y, r, ci, ce, corners)
     return np.maximum(-gap, 0.0)

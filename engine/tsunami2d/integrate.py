@@ -16,17 +16,18 @@ no damping the energy (with KE = m v(n-1/2).v(n+1/2)/2) shows no secular drift.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
 
 from .contacts import FASTMATH
 
-_JIT = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+_JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 
 
 @nb.njit(inline="always", **_JIT)
-def _local(f, v, alpha):  # type: ignore[no-untyped-def]
+def _local(f, v, alpha):
     if v > 0.0:
         return f - alpha * abs(f)
     if v < 0.0:
@@ -35,10 +36,43 @@ def _local(f, v, alpha):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(parallel=True, **_JIT)
-def gather_kick_drift(nchunks, x, y, th, vx, vy, om, r, inv_m, inv_i, free,
-                      trow_start, tpair, pfx, pfy, pft, fx, fy, tq,
-                      g, dt, alpha_g, alpha_loc, rotate, frictional, drift, save_prev,
-                      vxp, vyp, omp, x_ref, y_ref, track, diss, out_disp2):  # type: ignore[no-untyped-def]
+def gather_kick_drift(
+    nchunks,
+    x,
+    y,
+    th,
+    vx,
+    vy,
+    om,
+    r,
+    inv_m,
+    inv_i,
+    free,
+    trow_start,
+    tpair,
+    pfx,
+    pfy,
+    pft,
+    fx,
+    fy,
+    tq,
+    g,
+    dt,
+    alpha_g,
+    alpha_loc,
+    rotate,
+    frictional,
+    drift,
+    save_prev,
+    vxp,
+    vyp,
+    omp,
+    x_ref,
+    y_ref,
+    track,
+    diss,
+    out_disp2,
+):
     """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units."""
     n = x.size
     h = 0.5 * alpha_g * dt
@@ -101,7 +135,7 @@ def gather_kick_drift(nchunks, x, y, th, vx, vy, om, r, inv_m, inv_i, free,
 
 
 @nb.njit(parallel=True, **_JIT)
-def drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2):  # type: ignore[no-untyped-def]
+def drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2):
     """Move discs by v dt (the second half of a step split at a recording point)."""
     n = x.size
     for c in nb.prange(nchunks):
@@ -121,13 +155,17 @@ def drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2)
 
 
 @nb.njit(parallel=True, **_JIT)
-def finite_check(x, y, vx, vy):  # type: ignore[no-untyped-def]
+def finite_check(x, y, vx, vy):
     """Index of the first disc with a non-finite position or velocity, or -1."""
     n = x.size
     bad = np.full(n, False)
     for i in nb.prange(n):
-        bad[i] = not (math.isfinite(x[i]) and math.isfinite(y[i])
-                      and math.isfinite(vx[i]) and math.isfinite(vy[i]))
+        bad[i] = not (
+            math.isfinite(x[i])
+            and math.isfinite(y[i])
+            and math.isfinite(vx[i])
+            and math.isfinite(vy[i])
+        )
     for i in range(n):
         if bad[i]:
             return i

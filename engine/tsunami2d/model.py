@@ -152,8 +152,12 @@ def build_model(scene: Scene) -> Model:
         if body.fill is not None:
             f = body.fill
             x, y, r = fill_polygon(
-                np.asarray(f.polygon, dtype=float), f.radius, f.packing,
-                polydispersity=f.polydispersity, seed=f.seed, angle_deg=f.angle,
+                np.asarray(f.polygon, dtype=float),
+                f.radius,
+                f.packing,
+                polydispersity=f.polydispersity,
+                seed=f.seed,
+                angle_deg=f.angle,
                 origin=None if f.origin is None else np.asarray(f.origin, dtype=float),
                 clearance=f.clearance,
             )
@@ -182,11 +186,24 @@ def build_model(scene: Scene) -> Model:
     for i, b in enumerate(scene.bodies):
         by_role.setdefault(b.role, []).append(i)
     return Model(
-        x=x, y=y, r=r, mass=mass, inertia=0.5 * mass * r**2, mat=mat,
-        body=np.concatenate(bodies), role=np.concatenate(roles), held=np.concatenate(held),
-        corners=corners, emat=emat, element_names=[e.name for e in scene.elements],
-        body_names=[b.name for b in scene.bodies], material_names=mat_names, tables=tables,
-        gravity=g, thickness=scene.thickness, bodies_of_role=by_role,
+        x=x,
+        y=y,
+        r=r,
+        mass=mass,
+        inertia=0.5 * mass * r**2,
+        mat=mat,
+        body=np.concatenate(bodies),
+        role=np.concatenate(roles),
+        held=np.concatenate(held),
+        corners=corners,
+        emat=emat,
+        element_names=[e.name for e in scene.elements],
+        body_names=[b.name for b in scene.bodies],
+        material_names=mat_names,
+        tables=tables,
+        gravity=g,
+        thickness=scene.thickness,
+        bodies_of_role=by_role,
     )
 
 
@@ -207,6 +224,8 @@ def critical_time_step(model: Model) -> tuple[float, str]:
             dt = math.sqrt(lightest / k) * (math.sqrt(1.0 + zeta * zeta) - zeta)
             if dt < best:
                 best = dt
-                what = (f"{model.material_names[m_id]} disc of {lightest:.4g} kg on "
-                        f"{model.material_names[other]} (k = {k:.4g} N/m, zeta = {zeta:g})")
+                what = (
+                    f"{model.material_names[m_id]} disc of {lightest:.4g} kg on "
+                    f"{model.material_names[other]} (k = {k:.4g} N/m, zeta = {zeta:g})"
+                )
     return best, what

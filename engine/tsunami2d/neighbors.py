@@ -15,13 +15,13 @@ The lists stay valid while the largest displacement since the build is below hal
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-_JIT = {"cache": True, "nogil": True}
+_JIT: dict[str, Any] = {"cache": True, "nogil": True}
 
 F64 = NDArray[np.float64]
 I32 = NDArray[np.int32]
@@ -54,7 +54,7 @@ def make_grid(x: F64, y: F64, cell: float, extra: tuple[float, float, float, flo
 
 
 @nb.njit(**_JIT)
-def _cell_index(x, y, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
+def _cell_index(x, y, x0, y0, size, nx, ny):
     n = x.size
     c = np.empty(n, np.int64)
     for i in range(n):
@@ -65,7 +65,7 @@ def _cell_index(x, y, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**_JIT)
-def _counting_sort(keys, nkeys):  # type: ignore[no-untyped-def]
+def _counting_sort(keys, nkeys):
     start = np.zeros(nkeys + 1, np.int64)
     for k in keys:
         start[k + 1] += 1
@@ -88,7 +88,7 @@ def cell_order(x: F64, y: F64, grid: Grid) -> tuple[I64, I64]:
 
 
 @nb.njit(parallel=True, **_JIT)
-def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill):  # type: ignore[no-untyped-def]
+def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill):
     # One routine for both passes keeps the count and the fill consistent by construction.
     n = x.size
     for i in nb.prange(n):
@@ -119,7 +119,7 @@ def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_sta
 
 
 @nb.njit(**_JIT)
-def _prefix(counts):  # type: ignore[no-untyped-def]
+def _prefix(counts):
     start = np.zeros(counts.size + 1, np.int64)
     for i in range(counts.size):
         start[i + 1] = start[i] + counts[i]
@@ -127,7 +127,7 @@ def _prefix(counts):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**_JIT)
-def _transpose(row_start, pair_j, n):  # type: ignore[no-untyped-def]
+def _transpose(row_start, pair_j, n):
     perm, tstart = _counting_sort(pair_j.astype(np.int64), n)
     return tstart, perm.astype(np.int64)
 
@@ -146,18 +146,20 @@ def build_pairs(x: F64, y: F64, r: F64, cell_start: I64, grid: Grid, skin: float
     dummy_i = np.zeros(1, np.int64)
     dummy_j = np.zeros(1, np.int32)
     g = grid
-    _pairs_pass(x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, dummy_i,
-                dummy_j, False)
+    _pairs_pass(
+        x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, dummy_i, dummy_j, False
+    )
     row_start = _prefix(counts)
     pair_j = np.empty(int(row_start[-1]), np.int32)
-    _pairs_pass(x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, row_start,
-                pair_j, True)
+    _pairs_pass(
+        x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, row_start, pair_j, True
+    )
     trow_start, tpair = _transpose(row_start, pair_j, n)
     return PairList(row_start, pair_j, trow_start, tpair)
 
 
 @nb.njit(**_JIT)
-def _element_cells(boxes, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
+def _element_cells(boxes, x0, y0, size, nx, ny):
     ne = boxes.shape[0]
     counts = np.zeros(nx * ny + 1, np.int64)
     for pass_ in range(2):
@@ -183,7 +185,9 @@ def _element_cells(boxes, x0, y0, size, nx, ny):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(parallel=True, **_JIT)
-def _candidates_pass(x, y, r, boxes, cstart, citems, x0, y0, size, nx, ny, counts, start, elem, fill):  # type: ignore[no-untyped-def]
+def _candidates_pass(
+    x, y, r, boxes, cstart, citems, x0, y0, size, nx, ny, counts, start, elem, fill
+):
     n = x.size
     for i in nb.prange(n):
         cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
@@ -193,8 +197,12 @@ def _candidates_pass(x, y, r, boxes, cstart, citems, x0, y0, size, nx, ny, count
         for m in range(cstart[c], cstart[c + 1]):
             e = citems[m]
             # Boxes are expanded by the largest radius + skin; test this disc's own reach.
-            if (x[i] + r[i] >= boxes[e, 0] and x[i] - r[i] <= boxes[e, 2]
-                    and y[i] + r[i] >= boxes[e, 1] and y[i] - r[i] <= boxes[e, 3]):
+            if (
+                x[i] + r[i] >= boxes[e, 0]
+                and x[i] - r[i] <= boxes[e, 2]
+                and y[i] + r[i] >= boxes[e, 1]
+                and y[i] - r[i] <= boxes[e, 3]
+            ):
                 if fill:
                     elem[k] = e
                 k += 1
@@ -229,17 +237,33 @@ def build_element_candidates(
     counts = np.zeros(n, np.int64)
     dummy_s = np.zeros(1, np.int64)
     dummy_e = np.zeros(1, np.int32)
-    _candidates_pass(x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts,
-                     dummy_s, dummy_e, False)
+    _candidates_pass(
+        x,
+        y,
+        r,
+        boxes,
+        cstart,
+        citems,
+        g.x0,
+        g.y0,
+        g.size,
+        g.nx,
+        g.ny,
+        counts,
+        dummy_s,
+        dummy_e,
+        False,
+    )
     start = _prefix(counts)
     elem = np.empty(int(start[-1]), np.int32)
-    _candidates_pass(x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts,
-                     start, elem, True)
+    _candidates_pass(
+        x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts, start, elem, True
+    )
     return ElementCandidates(start, elem)
 
 
 @nb.njit(parallel=True, **_JIT)
-def pair_keys(row_start, pair_j, gid, ngid):  # type: ignore[no-untyped-def]
+def pair_keys(row_start, pair_j, gid, ngid):
     """Key (smaller gid, larger gid) of each pair, and +1/-1: is the row owner the smaller?"""
     n = row_start.size - 1
     keys = np.empty(pair_j.size, np.int64)
@@ -258,7 +282,7 @@ def pair_keys(row_start, pair_j, gid, ngid):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(parallel=True, **_JIT)
-def element_keys(start, elem, gid, nelem):  # type: ignore[no-untyped-def]
+def element_keys(start, elem, gid, nelem):
     """Key (disc gid, element) of each disc-element candidate."""
     n = start.size - 1
     keys = np.empty(elem.size, np.int64)
@@ -269,7 +293,7 @@ def element_keys(start, elem, gid, nelem):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**_JIT)
-def _merge(old_sorted_keys, old_values, new_keys, out):  # type: ignore[no-untyped-def]
+def _merge(old_sorted_keys, old_values, new_keys, out):
     pos = np.searchsorted(old_sorted_keys, new_keys)
     m = old_sorted_keys.size
     for k in range(new_keys.size):

@@ -70,54 +70,133 @@ def make_plan(scene: Scene) -> Plan:
     t.append(Term("disc_disc_normal", True, "discs always push on each other"))
     dd = [(a, b) for a in disc_mats for b in disc_mats if a <= b]
     dd_strong = [(a, b, why) for a, b in dd for ok, why in [_strength(scene, a, b)] if ok]
-    t.append(Term(
-        "disc_disc_shear", bool(dd_strong),
-        f"{dd_strong[0][2]} between {dd_strong[0][0]} and {dd_strong[0][1]}" if dd_strong
-        else "zero friction and cohesion between all disc materials",
-    ))
+    t.append(
+        Term(
+            "disc_disc_shear",
+            bool(dd_strong),
+            f"{dd_strong[0][2]} between {dd_strong[0][0]} and {dd_strong[0][1]}"
+            if dd_strong
+            else "zero friction and cohesion between all disc materials",
+        )
+    )
     has_el = bool(scene.elements)
-    t.append(Term("disc_element_normal", has_el,
-                  f"{len(scene.elements)} elements" if has_el else "no elements"))
+    t.append(
+        Term(
+            "disc_element_normal",
+            has_el,
+            f"{len(scene.elements)} elements" if has_el else "no elements",
+        )
+    )
     de = [(a, b) for a in disc_mats for b in elem_mats]
     de_strong = [(a, b, why) for a, b in de for ok, why in [_strength(scene, a, b)] if ok]
-    t.append(Term(
-        "disc_element_shear", bool(de_strong),
-        f"{de_strong[0][2]} between {de_strong[0][0]} and {de_strong[0][1]}" if de_strong
-        else "no elements" if not has_el else "zero friction and cohesion on elements",
-    ))
+    t.append(
+        Term(
+            "disc_element_shear",
+            bool(de_strong),
+            f"{de_strong[0][2]} between {de_strong[0][0]} and {de_strong[0][1]}"
+            if de_strong
+            else "no elements"
+            if not has_el
+            else "zero friction and cohesion on elements",
+        )
+    )
     rot = bool(dd_strong or de_strong)
-    t.append(Term("rotation", rot, "shear forces exert torques" if rot
-                  else "without shear forces no torque acts: rotations are not integrated"))
+    t.append(
+        Term(
+            "rotation",
+            rot,
+            "shear forces exert torques"
+            if rot
+            else "without shear forces no torque acts: rotations are not integrated",
+        )
+    )
     env = any(m.envelope is not None for m in scene.materials.values())
-    t.append(Term("curved_envelope", env, "a material gives an envelope" if env
-                  else "linear Mohr-Coulomb strength"))
+    t.append(
+        Term(
+            "curved_envelope",
+            env,
+            "a material gives an envelope" if env else "linear Mohr-Coulomb strength",
+        )
+    )
     loc = scene.damping.local
     zn = loc.normal > 0 or any((p.normal_damping or 0) > 0 for p in scene.pairs)
     zs = rot and (loc.shear > 0 or any((p.shear_damping or 0) > 0 for p in scene.pairs))
-    t.append(Term("local_damping", bool(zn or zs),
-                  "contact dashpots given" if (zn or zs) else "zero local damping: no dashpots"))
-    t.append(Term("global_damping", scene.damping.global_ > 0,
-                  f"alpha = {scene.damping.global_:g} 1/s" if scene.damping.global_ > 0
-                  else "zero global damping"))
+    t.append(
+        Term(
+            "local_damping",
+            bool(zn or zs),
+            "contact dashpots given" if (zn or zs) else "zero local damping: no dashpots",
+        )
+    )
+    t.append(
+        Term(
+            "global_damping",
+            scene.damping.global_ > 0,
+            f"alpha = {scene.damping.global_:g} 1/s"
+            if scene.damping.global_ > 0
+            else "zero global damping",
+        )
+    )
     held = [b.name for b in scene.bodies if b.hold_during_turn_on]
-    t.append(Term("turn_on", not scene.run.turn_on.skip,
-                  "gravity turned on to equilibrium first" if not scene.run.turn_on.skip
-                  else "turn_on.skip: the dynamic analysis starts from the given geometry"))
+    t.append(
+        Term(
+            "turn_on",
+            not scene.run.turn_on.skip,
+            "gravity turned on to equilibrium first"
+            if not scene.run.turn_on.skip
+            else "turn_on.skip: the dynamic analysis starts from the given geometry",
+        )
+    )
     releases = [d for d in scene.disturbances if d.kind == "release"]
-    t.append(Term("release", bool(releases),
-                  f"releases {sorted({n for d in releases for n in d.bodies})}" if releases
-                  else ("held bodies stay fixed throughout" if held else "no held bodies")))
+    t.append(
+        Term(
+            "release",
+            bool(releases),
+            f"releases {sorted({n for d in releases for n in d.bodies})}"
+            if releases
+            else ("held bodies stay fixed throughout" if held else "no held bodies"),
+        )
+    )
     t.append(Term("moving_elements", False, "no prescribed element motion in this scene"))
     t.append(Term("base_motion", False, "no seismic input"))
     o = scene.outputs
-    t.append(Term("record_runup", bool(o.runup), f"shores {[r.name for r in o.runup]}"
-                  if o.runup else "no run-up requested"))
-    t.append(Term("record_gauges", o.gauges is not None,
-                  f"{len(o.gauges.x)} stations" if o.gauges else "no gauges requested"))
-    t.append(Term("record_walls", bool(o.walls), f"walls {[w.element for w in o.walls]}"
-                  if o.walls else "no wall forces requested: element forces are not stored"))
-    t.append(Term("record_energy", o.energy, "energy budget requested" if o.energy
-                  else "no energy budget: dissipation is not tracked"))
-    t.append(Term("record_frames", o.frames is not None,
-                  f"every {o.frames.interval:g} s" if o.frames else "no frames requested"))
+    t.append(
+        Term(
+            "record_runup",
+            bool(o.runup),
+            f"shores {[r.name for r in o.runup]}" if o.runup else "no run-up requested",
+        )
+    )
+    t.append(
+        Term(
+            "record_gauges",
+            o.gauges is not None,
+            f"{len(o.gauges.x)} stations" if o.gauges else "no gauges requested",
+        )
+    )
+    t.append(
+        Term(
+            "record_walls",
+            bool(o.walls),
+            f"walls {[w.element for w in o.walls]}"
+            if o.walls
+            else "no wall forces requested: element forces are not stored",
+        )
+    )
+    t.append(
+        Term(
+            "record_energy",
+            o.energy,
+            "energy budget requested"
+            if o.energy
+            else "no energy budget: dissipation is not tracked",
+        )
+    )
+    t.append(
+        Term(
+            "record_frames",
+            o.frames is not None,
+            f"every {o.frames.interval:g} s" if o.frames else "no frames requested",
+        )
+    )
     return Plan(tuple(t))

@@ -61,8 +61,9 @@ class RunupRecorder:
         self.name = spec.name
         self.direction = spec.direction
         self.elements = np.array([s.model.element_names.index(e) for e in spec.elements])
-        self.swl = (spec.still_water_level if spec.still_water_level is not None
-                    else still_water_level(s))
+        self.swl = (
+            spec.still_water_level if spec.still_water_level is not None else still_water_level(s)
+        )
         qx, qy = self._wet_points(s)
         below = qy <= self.swl + 1e-9
         if below.any():
@@ -75,10 +76,16 @@ class RunupRecorder:
         self.ts = None
         if writer is not None:
             base = f"observables/runup/{self.name}"
-            self.ts = (writer.time_series(f"{base}/elevation", unit="m"),
-                       writer.time_series(f"{base}/inundation", unit="m"))
-            writer.set_attrs(base, still_water_level=self.swl, shoreline_x=self.shoreline_x,
-                             elements=list(spec.elements))
+            self.ts = (
+                writer.time_series(f"{base}/elevation", unit="m"),
+                writer.time_series(f"{base}/inundation", unit="m"),
+            )
+            writer.set_attrs(
+                base,
+                still_water_level=self.swl,
+                shoreline_x=self.shoreline_x,
+                elements=list(spec.elements),
+            )
 
     def _wet_points(self, s: Stepper) -> tuple[np.ndarray, np.ndarray]:
         ci, ce, _ = _candidates(s, self.elements, water_only=True)
@@ -109,7 +116,8 @@ class RunupRecorder:
         k = int(np.nanargmax(e)) if ok.any() else 0
         m = int(np.argmax(i)) if i.size else 0
         return {
-            "still_water_level": self.swl, "shoreline_x": self.shoreline_x,
+            "still_water_level": self.swl,
+            "shoreline_x": self.shoreline_x,
             "max_elevation": float(e[k]) if ok.any() else math.nan,
             "time_of_max_elevation": self.t[k] if self.t else math.nan,
             "max_inundation": float(i[m]) if i.size else math.nan,
@@ -123,15 +131,19 @@ class GaugeRecorder:
     def __init__(self, spec: Any, s: Stepper, swl: float, writer: ResultWriter | None) -> None:
         self.x = np.asarray(spec.x, dtype=float)
         w = s.role == WATER
-        self.half = 0.5 * (spec.width if spec.width is not None
-                           else 2.0 * float(s.r[w].max() if w.any() else s.r.max()))
+        self.half = 0.5 * (
+            spec.width
+            if spec.width is not None
+            else 2.0 * float(s.r[w].max() if w.any() else s.r.max())
+        )
         self.swl = swl
         self.t: list[float] = []
         self.eta: list[np.ndarray] = []
         self.ts = None
         if writer is not None:
-            self.ts = writer.time_series("observables/gauges/elevation", unit="m",
-                                         value_shape=(self.x.size,))
+            self.ts = writer.time_series(
+                "observables/gauges/elevation", unit="m", value_shape=(self.x.size,)
+            )
             writer.write_static("observables/gauges", {"x": self.x}, units={"x": "m"})
             writer.set_attrs("observables/gauges", still_water_level=swl)
 
@@ -145,7 +157,7 @@ class GaugeRecorder:
         eta = np.full(self.x.size, np.nan)
         for g in range(self.x.size):  # one slice per station, not per disc
             if hi[g] > lo[g]:
-                eta[g] = ts[lo[g]:hi[g]].max() - self.swl
+                eta[g] = ts[lo[g] : hi[g]].max() - self.swl
         self.t.append(t)
         self.eta.append(eta)
         if self.ts is not None:
@@ -154,8 +166,12 @@ class GaugeRecorder:
     def summary(self) -> dict[str, Any]:
         a = np.asarray(self.eta)
         with np.errstate(invalid="ignore"):
-            return {"x": self.x.tolist(), "max_elevation": np.nanmax(a, axis=0).tolist()
-                    if a.size and np.isfinite(a).any() else []}
+            return {
+                "x": self.x.tolist(),
+                "max_elevation": np.nanmax(a, axis=0).tolist()
+                if a.size and np.isfinite(a).any()
+                else [],
+            }
 
 
 def _face(corners: np.ndarray, towards: np.ndarray) -> np.ndarray:
@@ -184,10 +200,16 @@ class WallRecorder:
         c = s.corners[self.e]
         assert polygon_area(c) > 0
         water = s.role == WATER
-        target = (np.array([s.x[water].mean(), s.y[water].mean()]) if water.any()
-                  else np.array([s.x.mean(), s.y.mean()]))
-        self.normal = (np.asarray(spec.face_normal, float) / np.hypot(*spec.face_normal)
-                       if spec.face_normal is not None else _face(c, target))
+        target = (
+            np.array([s.x[water].mean(), s.y[water].mean()])
+            if water.any()
+            else np.array([s.x.mean(), s.y.mean()])
+        )
+        self.normal = (
+            np.asarray(spec.face_normal, float) / np.hypot(*spec.face_normal)
+            if spec.face_normal is not None
+            else _face(c, target)
+        )
         if spec.moment_point is not None:
             self.point = np.asarray(spec.moment_point, float)
         else:
@@ -203,11 +225,14 @@ class WallRecorder:
         self.ts = None
         if writer is not None:
             base = f"observables/walls/{self.name}"
-            self.ts = (writer.time_series(f"{base}/force", unit="N/m", value_shape=(2,)),
-                       writer.time_series(f"{base}/force_nt", unit="N/m", value_shape=(2,)),
-                       writer.time_series(f"{base}/moment", unit="N m/m"))
-            writer.set_attrs(base, moment_point=self.point.tolist(),
-                             face_normal=self.normal.tolist())
+            self.ts = (
+                writer.time_series(f"{base}/force", unit="N/m", value_shape=(2,)),
+                writer.time_series(f"{base}/force_nt", unit="N/m", value_shape=(2,)),
+                writer.time_series(f"{base}/moment", unit="N m/m"),
+            )
+            writer.set_attrs(
+                base, moment_point=self.point.tolist(), face_normal=self.normal.tolist()
+            )
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         k = np.flatnonzero(s.cand.elem == self.e)
@@ -238,12 +263,15 @@ class WallRecorder:
         m = np.asarray(self.m)
         kn, kx, km = int(np.argmax(fn)), int(np.argmax(np.abs(fx))), int(np.argmax(np.abs(m)))
         return {
-            "peak_normal_force": float(fn[kn]), "time_of_peak_normal_force": float(t[kn]),
+            "peak_normal_force": float(fn[kn]),
+            "time_of_peak_normal_force": float(t[kn]),
             "peak_horizontal_force": float(fx[kx]),
             "time_of_peak_horizontal_force": float(t[kx]),
-            "peak_moment": float(m[km]), "time_of_peak_moment": float(t[km]),
+            "peak_moment": float(m[km]),
+            "time_of_peak_moment": float(t[km]),
             "impulse_normal": float(np.trapezoid(fn, t)) if t.size > 1 else 0.0,
-            "moment_point": self.point.tolist(), "face_normal": self.normal.tolist(),
+            "moment_point": self.point.tolist(),
+            "face_normal": self.normal.tolist(),
         }
 
 
@@ -259,12 +287,16 @@ class EnergyRecorder:
         self.rows: list[tuple[float, ...]] = []
         self.ts = None
         if writer is not None:
-            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J")
-                       for n in self.NAMES]
+            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
-        row = (s.kinetic_energy(), s.potential_energy(self.y0), s.elastic_energy(),
-               float(s.diss.sum()), float(s.work.sum()))
+        row = (
+            s.kinetic_energy(),
+            s.potential_energy(self.y0),
+            s.elastic_energy(),
+            float(s.diss.sum()),
+            float(s.work.sum()),
+        )
         self.t.append(t)
         self.rows.append(row)
         if self.ts is not None:
@@ -278,8 +310,11 @@ class EnergyRecorder:
         total = a[:, 0] + a[:, 1] + a[:, 2] + a[:, 3] - a[:, 4]
         e0 = total[0]
         scale = max(abs(a[0, 1]), 1e-300)
-        return {"initial_total": float(e0), "final_total": float(total[-1]),
-                "max_balance_error_fraction": float(np.max(np.abs(total - e0)) / scale)}
+        return {
+            "initial_total": float(e0),
+            "final_total": float(total[-1]),
+            "max_balance_error_fraction": float(np.max(np.abs(total - e0)) / scale),
+        }
 
 
 class FrameRecorder:
@@ -290,12 +325,15 @@ class FrameRecorder:
         self.count = 0
         self.ts = None
         if writer is not None:
-            self.ts = (writer.time_series("particles/discs/position", unit="m",
-                                          value_shape=(s.n, 2)),
-                       writer.time_series("particles/discs/velocity", unit="m/s",
-                                          value_shape=(s.n, 2)) if self.velocity else None,
-                       writer.time_series("particles/elements/corners", unit="m",
-                                          value_shape=(s.corners.shape[0], 4, 2)))
+            self.ts = (
+                writer.time_series("particles/discs/position", unit="m", value_shape=(s.n, 2)),
+                writer.time_series("particles/discs/velocity", unit="m/s", value_shape=(s.n, 2))
+                if self.velocity
+                else None,
+                writer.time_series(
+                    "particles/elements/corners", unit="m", value_shape=(s.corners.shape[0], 4, 2)
+                ),
+            )
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         self.count += 1
@@ -304,8 +342,7 @@ class FrameRecorder:
         pos = np.stack([s.by_gid(s.x), s.by_gid(s.y)], axis=1)
         self.ts[0].append(step, t, pos)
         if self.ts[1] is not None:
-            vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))],
-                           axis=1)
+            vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1)
             self.ts[1].append(step, t, vel)
         self.ts[2].append(step, t, s.corners)
 
@@ -313,8 +350,9 @@ class FrameRecorder:
         return {"frames": self.count}
 
 
-def build_recorders(scene: Scene, s: Stepper, writer: ResultWriter | None
-                    ) -> tuple[dict[str, Recorder], FrameRecorder | None]:
+def build_recorders(
+    scene: Scene, s: Stepper, writer: ResultWriter | None
+) -> tuple[dict[str, Recorder], FrameRecorder | None]:
     """The recorders an SI scene asks for (sampled every sample_interval), and the frame
     recorder (sampled every frames.interval) if frames are requested."""
     o = scene.outputs

@@ -92,24 +92,40 @@ def _domain(scene: Scene, model: Model) -> tuple[float, float, float, float]:
     return lo[0] - span, hi[0] + span, lo[1] - span, hi[1] + span
 
 
-def _watchdog(s: Stepper, domain: tuple[float, float, float, float], t: float,
-              phase: str, remove: bool = False) -> None:
+def _watchdog(
+    s: Stepper,
+    domain: tuple[float, float, float, float],
+    t: float,
+    phase: str,
+    remove: bool = False,
+) -> None:
     bad = finite_check(s.x, s.y, s.vx, s.vy)
     base = {"phase": phase, "time": t, "step": s.step, "time_step": s.dt}
     if bad >= 0:
         raise NumericalInstability(
             f"non-finite position or velocity of disc {int(s.gid[bad])} at t = {t:.4g} s",
-            {**base, "quantity": "non-finite state", "zones": [int(s.gid[bad])],
-             "fix": "reduce run.safety_factor or the time step"})
+            {
+                **base,
+                "quantity": "non-finite state",
+                "zones": [int(s.gid[bad])],
+                "fix": "reduce run.safety_factor or the time step",
+            },
+        )
     ratio, gi, gj = s.max_overlap()
     if ratio > MAX_OVERLAP:
         raise NumericalInstability(
             f"overlap of discs {gi} and {gj} reached {ratio:.3g} of the smaller radius at "
             f"t = {t:.4g} s (limit {MAX_OVERLAP}); time step {s.dt:.4g} s",
-            {**base, "quantity": "overlap / radius", "value": ratio, "limit": MAX_OVERLAP,
-             "zones": [gi, gj],
-             "fix": "reduce the time step (run.safety_factor) or stiffen the materials"})
-    out = ((s.x < domain[0]) | (s.x > domain[1]) | (s.y < domain[2]) | (s.y > domain[3]))
+            {
+                **base,
+                "quantity": "overlap / radius",
+                "value": ratio,
+                "limit": MAX_OVERLAP,
+                "zones": [gi, gj],
+                "fix": "reduce the time step (run.safety_factor) or stiffen the materials",
+            },
+        )
+    out = (s.x < domain[0]) | (s.x > domain[1]) | (s.y < domain[2]) | (s.y > domain[3])
     out &= s.role >= 0
     if out.any() and remove:
         s.remove(out)
@@ -117,9 +133,15 @@ def _watchdog(s: Stepper, domain: tuple[float, float, float, float], t: float,
         ids = s.gid[out][:10].tolist()
         raise NumericalInstability(
             f"{int(out.sum())} discs left the domain at t = {t:.4g} s (e.g. {ids})",
-            {**base, "quantity": "zones outside the domain", "value": int(out.sum()),
-             "zones": ids, "fix": "check that the model is closed (elements under and beside "
-             "the water), enlarge the domain, or reduce the time step"})
+            {
+                **base,
+                "quantity": "zones outside the domain",
+                "value": int(out.sum()),
+                "zones": ids,
+                "fix": "check that the model is closed (elements under and beside "
+                "the water), enlarge the domain, or reduce the time step",
+            },
+        )
 
 
 def simulate(
@@ -152,14 +174,25 @@ def simulate(
     domain = _domain(si, model)
     writer = None
     if out is not None:
-        writer = ResultWriter(out, scene_json=user_scene.model_dump_json(by_alias=True),
-                              units=user_scene.units, engine_version=__version__,
-                              plan=plan.as_dict(),
-                              metadata={"dt": dt, "dt_critical": dtc, "n_discs": model.n_discs})
-        writer.write_static("particles/discs", {
-            "radius": model.r, "mass": model.mass, "body": model.body.astype(np.int32),
-            "role": model.role.astype(np.int32)}, units={"radius": "m", "mass": "kg"},
-            attrs={"role_names": ["water", "rock", "slide", "impactor"]})
+        writer = ResultWriter(
+            out,
+            scene_json=user_scene.model_dump_json(by_alias=True),
+            units=user_scene.units,
+            engine_version=__version__,
+            plan=plan.as_dict(),
+            metadata={"dt": dt, "dt_critical": dtc, "n_discs": model.n_discs},
+        )
+        writer.write_static(
+            "particles/discs",
+            {
+                "radius": model.r,
+                "mass": model.mass,
+                "body": model.body.astype(np.int32),
+                "role": model.role.astype(np.int32),
+            },
+            units={"radius": "m", "mass": "kg"},
+            attrs={"role_names": ["water", "rock", "slide", "impactor"]},
+        )
         writer.write_strings("parameters", "body_names", model.body_names)
         writer.write_strings("particles/elements", "names", model.element_names)
     warnings: list[str] = []
@@ -200,12 +233,21 @@ def simulate(
     wall = time.perf_counter() - wall0
     total_steps = s.step
     summary = RunSummary(
-        status=status, path=str(out) if out is not None else None, n_discs=model.n_discs,
-        n_elements=model.n_elements, dt=dt, dt_critical=dtc, steps=total_steps - turn_on_steps,
-        turn_on_steps=turn_on_steps, turn_on_time=turn_on_time, wall_time=wall,
+        status=status,
+        path=str(out) if out is not None else None,
+        n_discs=model.n_discs,
+        n_elements=model.n_elements,
+        dt=dt,
+        dt_critical=dtc,
+        steps=total_steps - turn_on_steps,
+        turn_on_steps=turn_on_steps,
+        turn_on_time=turn_on_time,
+        wall_time=wall,
         compile_time=t_compile,
         particle_steps_per_second=model.n_discs * total_steps / max(wall - t_compile, 1e-9),
-        rebuilds=s.rebuilds, removed_discs=s.removed, recorders={k: r.summary() for k, r in recs.items()},
+        rebuilds=s.rebuilds,
+        removed_discs=s.removed,
+        recorders={k: r.summary() for k, r in recs.items()},
         warnings=warnings,
     )
     if writer is not None:
@@ -214,9 +256,14 @@ def simulate(
     return summary
 
 
-def _turn_on(si: Scene, s: Stepper, domain: tuple[float, float, float, float],
-             progress: Callable[[Progress], None] | None, wall0: float,
-             warnings: list[str]) -> tuple[int, float]:
+def _turn_on(
+    si: Scene,
+    s: Stepper,
+    domain: tuple[float, float, float, float],
+    progress: Callable[[Progress], None] | None,
+    wall0: float,
+    warnings: list[str],
+) -> tuple[int, float]:
     to = si.run.turn_on
     free = s.free.astype(bool)
     if not free.any():
@@ -239,31 +286,55 @@ def _turn_on(si: Scene, s: Stepper, domain: tuple[float, float, float, float],
         ratio = abs(ke) / max(pe, 1e-300)
         overlap = s.max_overlap()[0]
         if progress is not None:
-            progress(Progress("turn-on", t, to.max_time, steps, time.perf_counter() - wall0,
-                              0.1 * min(1.0, t / to.max_time)))
+            progress(
+                Progress(
+                    "turn-on",
+                    t,
+                    to.max_time,
+                    steps,
+                    time.perf_counter() - wall0,
+                    0.1 * min(1.0, t / to.max_time),
+                )
+            )
         if ratio < to.energy_ratio and overlap <= to.max_overlap and steps >= 2 * TURN_ON_CHUNK:
             return steps, t
     if overlap > to.max_overlap:
         raise TurnOnFailed(
             f"turn-on did not settle in {to.max_time} s: overlaps still reach {overlap:.3g} of "
             f"the smaller radius (limit run.turn_on.max_overlap = {to.max_overlap})",
-            {"phase": "turn-on", "quantity": "overlap / radius", "value": overlap,
-             "limit": to.max_overlap, "time": steps * s.dt, "time_step": s.dt,
-             "fix": "stiffen the materials, or raise run.turn_on.max_time"})
-    warnings.append(f"turn-on reached max_time {to.max_time} s with KE/PE = {ratio:.3g} "
-                    f"(target {to.energy_ratio:g}); the model may not be fully at rest")
+            {
+                "phase": "turn-on",
+                "quantity": "overlap / radius",
+                "value": overlap,
+                "limit": to.max_overlap,
+                "time": steps * s.dt,
+                "time_step": s.dt,
+                "fix": "stiffen the materials, or raise run.turn_on.max_time",
+            },
+        )
+    warnings.append(
+        f"turn-on reached max_time {to.max_time} s with KE/PE = {ratio:.3g} "
+        f"(target {to.energy_ratio:g}); the model may not be fully at rest"
+    )
     return steps, steps * s.dt
 
 
-def _dynamic(si: Scene, s: Stepper, recs: dict[str, Any], frames: Any,
-             domain: tuple[float, float, float, float],
-             progress: Callable[[Progress], None] | None,
-             should_stop: Callable[[], bool] | None, wall0: float) -> str:
+def _dynamic(
+    si: Scene,
+    s: Stepper,
+    recs: dict[str, Any],
+    frames: Any,
+    domain: tuple[float, float, float, float],
+    progress: Callable[[Progress], None] | None,
+    should_stop: Callable[[], bool] | None,
+    wall0: float,
+) -> str:
     dt = s.dt
     n_total = int(math.ceil(si.run.duration / dt - 1e-9))
     k_sample = max(1, int(round(si.outputs.sample_interval / dt)))
-    k_frame = (max(1, int(round(si.outputs.frames.interval / dt)))
-               if si.outputs.frames is not None else 0)
+    k_frame = (
+        max(1, int(round(si.outputs.frames.interval / dt))) if si.outputs.frames is not None else 0
+    )
     releases: dict[int, list[int]] = {}
     for d in si.disturbances:
         if d.kind == "release":
@@ -304,8 +375,9 @@ def _dynamic(si: Scene, s: Stepper, recs: dict[str, Any], frames: Any,
         now = time.perf_counter()
         if progress is not None and (now - last_report > 0.1 or n >= n_total):
             last_report = now
-            progress(Progress("dynamic", t, si.run.duration, n, now - wall0,
-                              0.1 + 0.9 * n / n_total))
+            progress(
+                Progress("dynamic", t, si.run.duration, n, now - wall0, 0.1 + 0.9 * n / n_total)
+            )
         if should_stop is not None and should_stop():
             return "cancelled"
     return "complete"

@@ -37,8 +37,27 @@ class Phase:
 class Stepper:
     """Working state of one analysis and the step loop (SI units)."""
 
-    _PER_DISC = ("x", "y", "th", "vx", "vy", "om", "r", "inv_m", "inv_i", "mat", "free", "gid",
-                 "role", "body", "diss", "work", "fx", "fy", "tq")
+    _PER_DISC = (
+        "x",
+        "y",
+        "th",
+        "vx",
+        "vy",
+        "om",
+        "r",
+        "inv_m",
+        "inv_i",
+        "mat",
+        "free",
+        "gid",
+        "role",
+        "body",
+        "diss",
+        "work",
+        "fx",
+        "fy",
+        "tq",
+    )
 
     def __init__(self, model: Model, plan: Plan, dt: float, skin: float | None = None) -> None:
         self.model = model
@@ -91,14 +110,17 @@ class Stepper:
         self.phase = Phase(0.0, 0.0, self.t.zn, self.t.zs, plan["local_damping"])
         self.ehist = np.zeros(0)
         self.hist = np.zeros(0)
+        self.pairs: neighbors.PairList
+        self.cand: neighbors.ElementCandidates
         self._rebuild(first=True)
 
     # -- neighbour lists -------------------------------------------------------------------
     def _rebuild(self, first: bool = False) -> None:
         ne = self.corners.shape[0]
         if not first and self.frictional:
-            old_pkeys, old_psign = neighbors.pair_keys(self.pairs.row_start, self.pairs.pair_j,
-                                                       self.gid, self.n)
+            old_pkeys, old_psign = neighbors.pair_keys(
+                self.pairs.row_start, self.pairs.pair_j, self.gid, self.n
+            )
             old_hist = self.hist * old_psign
         if not first and self.frictional_e and ne:
             old_ekeys = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
@@ -108,8 +130,12 @@ class Stepper:
             hi = self.corners.reshape(-1, 2).max(axis=0)
             box = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
         else:
-            box = (float(self.x.min()), float(self.y.min()), float(self.x.max()),
-                   float(self.y.max()))
+            box = (
+                float(self.x.min()),
+                float(self.y.min()),
+                float(self.x.max()),
+                float(self.y.max()),
+            )
         self.grid = neighbors.make_grid(self.x, self.y, self.cell, box)
         perm, cell_start = neighbors.cell_order(self.x, self.y, self.grid)
         for name in self._PER_DISC:
@@ -120,14 +146,19 @@ class Stepper:
         self.pfy = np.zeros(npairs)
         self.pft = np.zeros(npairs)
         if self.frictional:
-            keys, sign = neighbors.pair_keys(self.pairs.row_start, self.pairs.pair_j, self.gid,
-                                             self.n)
-            self.hist = (np.zeros(npairs) if first
-                         else neighbors.carry_history(old_pkeys, old_hist, keys) * sign)
+            keys, sign = neighbors.pair_keys(
+                self.pairs.row_start, self.pairs.pair_j, self.gid, self.n
+            )
+            self.hist = (
+                np.zeros(npairs)
+                if first
+                else neighbors.carry_history(old_pkeys, old_hist, keys) * sign
+            )
         else:
             self.hist = np.zeros(npairs)
-        self.cand = neighbors.build_element_candidates(self.x, self.y, self.r, self.corners,
-                                                       self.grid, self.skin)
+        self.cand = neighbors.build_element_candidates(
+            self.x, self.y, self.r, self.corners, self.grid, self.skin
+        )
         nc = self.cand.elem.size
         if self.frictional_e and ne and not first:
             keys_e = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
@@ -153,31 +184,121 @@ class Stepper:
         t = self.t
         p = self.phase
         contacts.disc_pairs(
-            self.x, self.y, self.vx, self.vy, self.om, self.r, self.inv_m, self.mat,
-            self.pairs.row_start, self.pairs.pair_j,
-            t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig, t.env_tau,
-            self.model.thickness, self.dt, self.frictional, p.damped, self.track,
-            self.hist, self.pfx, self.pfy, self.pft, self.fx, self.fy, self.tq, self.diss,
+            self.x,
+            self.y,
+            self.vx,
+            self.vy,
+            self.om,
+            self.r,
+            self.inv_m,
+            self.mat,
+            self.pairs.row_start,
+            self.pairs.pair_j,
+            t.kn,
+            t.ks,
+            t.mu,
+            t.coh,
+            p.zn,
+            p.zs,
+            t.env_n,
+            t.env_sig,
+            t.env_tau,
+            self.model.thickness,
+            self.dt,
+            self.frictional,
+            p.damped,
+            self.track,
+            self.hist,
+            self.pfx,
+            self.pfy,
+            self.pft,
+            self.fx,
+            self.fy,
+            self.tq,
+            self.diss,
         )
         if self.corners.shape[0]:
             contacts.disc_elements(
-                self.x, self.y, self.vx, self.vy, self.om, self.r, self.inv_m, self.mat,
-                self.cand.start, self.cand.elem, self.corners, self.ecen, self.evel, self.eom,
-                self.model.emat, t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig,
-                t.env_tau, self.model.thickness, self.dt, self.frictional_e, p.damped,
-                self.track, self.store_element_forces, self.ehist, self.efx, self.efy,
-                self.eqx, self.eqy, self.fx, self.fy, self.tq, self.diss, self.work,
+                self.x,
+                self.y,
+                self.vx,
+                self.vy,
+                self.om,
+                self.r,
+                self.inv_m,
+                self.mat,
+                self.cand.start,
+                self.cand.elem,
+                self.corners,
+                self.ecen,
+                self.evel,
+                self.eom,
+                self.model.emat,
+                t.kn,
+                t.ks,
+                t.mu,
+                t.coh,
+                p.zn,
+                p.zs,
+                t.env_n,
+                t.env_sig,
+                t.env_tau,
+                self.model.thickness,
+                self.dt,
+                self.frictional_e,
+                p.damped,
+                self.track,
+                self.store_element_forces,
+                self.ehist,
+                self.efx,
+                self.efy,
+                self.eqx,
+                self.eqy,
+                self.fx,
+                self.fy,
+                self.tq,
+                self.diss,
+                self.work,
             )
 
     def _kick(self, drift: bool, save_prev: bool) -> None:
         p = self.phase
         integrate.gather_kick_drift(
-            self.nchunks, self.x, self.y, self.th, self.vx, self.vy, self.om, self.r,
-            self.inv_m, self.inv_i, self.free, self.pairs.trow_start, self.pairs.tpair,
-            self.pfx, self.pfy, self.pft, self.fx, self.fy, self.tq, self.model.gravity,
-            self.dt, p.alpha_global, p.alpha_local, self.rotate, self.frictional, drift,
-            save_prev, self.vxp, self.vyp, self.omp, self.x_ref, self.y_ref, self.track,
-            self.diss, self.disp2,
+            self.nchunks,
+            self.x,
+            self.y,
+            self.th,
+            self.vx,
+            self.vy,
+            self.om,
+            self.r,
+            self.inv_m,
+            self.inv_i,
+            self.free,
+            self.pairs.trow_start,
+            self.pairs.tpair,
+            self.pfx,
+            self.pfy,
+            self.pft,
+            self.fx,
+            self.fy,
+            self.tq,
+            self.model.gravity,
+            self.dt,
+            p.alpha_global,
+            p.alpha_local,
+            self.rotate,
+            self.frictional,
+            drift,
+            save_prev,
+            self.vxp,
+            self.vyp,
+            self.omp,
+            self.x_ref,
+            self.y_ref,
+            self.track,
+            self.diss,
+            self.disp2,
         )
 
     def advance(self, nsteps: int, stop_before_drift: bool = False) -> None:
@@ -185,9 +306,20 @@ class Stepper:
         instant t_n = step * dt of the last force evaluation (for recording)."""
         for s in range(nsteps):
             if self.drift_pending:
-                integrate.drift_only(self.nchunks, self.x, self.y, self.th, self.vx, self.vy,
-                                     self.om, self.free, self.dt, self.x_ref, self.y_ref,
-                                     self.disp2)
+                integrate.drift_only(
+                    self.nchunks,
+                    self.x,
+                    self.y,
+                    self.th,
+                    self.vx,
+                    self.vy,
+                    self.om,
+                    self.free,
+                    self.dt,
+                    self.x_ref,
+                    self.y_ref,
+                    self.disp2,
+                )
                 self.drift_pending = False
                 self._check_lists()
             self.forces()
@@ -229,8 +361,9 @@ class Stepper:
 
     def max_overlap(self) -> tuple[float, int, int]:
         """Largest disc-disc overlap / smaller radius, and the gids of that pair."""
-        ratio, partner = contacts.max_overlap_ratio(self.x, self.y, self.r,
-                                                    self.pairs.row_start, self.pairs.pair_j)
+        ratio, partner = contacts.max_overlap_ratio(
+            self.x, self.y, self.r, self.pairs.row_start, self.pairs.pair_j
+        )
         if ratio.size == 0:
             return 0.0, -1, -1
         i = int(np.argmax(ratio))

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from tsunami2d.geometry import (
     convex_polygons_overlap,
     distance_to_segments,

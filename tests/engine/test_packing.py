@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+
 from tsunami2d.geometry import distance_to_segments, points_in_polygon
 from tsunami2d.scene.packing import count_estimate, fill_polygon
 

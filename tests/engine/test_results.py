@@ -16,6 +16,7 @@ import time
 import h5py
 import numpy as np
 import pytest
+
 from tsunami2d import results as results_module
 from tsunami2d.results import (
     ROLE_NAMES,

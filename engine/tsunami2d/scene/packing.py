@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from tsunami2d.geometry import as_polygon, distance_to_segments, points_in_polygon, polygon_area
 
 __all__ = ["PACKINGS", "count_estimate", "fill_polygon"]

@@ -159,9 +159,9 @@ class Element(_Model):
     @field_validator("corners")
     @classmethod
     def _convex(cls, corners: list[Point]) -> list[Point]:
-        from ..geometry import is_convex
-
         import numpy as np
+
+        from ..geometry import is_convex
 
         if not is_convex(np.asarray(corners, dtype=float)):
             raise ValueError(
@@ -212,8 +212,9 @@ class TurnOn(_Model):
 
     max_time: Duration = Field(30.0, description="Simulated time limit of turn-on, s.")
     energy_ratio: Annotated[float, Field(gt=0)] = Field(
-        1e-5, description="Stop when kinetic energy / gravitational potential energy (above "
-        "the lowest zone) falls below this."
+        1e-5,
+        description="Stop when kinetic energy / gravitational potential energy (above "
+        "the lowest zone) falls below this.",
     )
     local_damping: Annotated[float, Field(ge=0, lt=1)] = Field(
         0.7,
@@ -225,8 +226,9 @@ class TurnOn(_Model):
         0.0, description="Extra viscous global damping during turn-on only, 1/s."
     )
     max_overlap: Annotated[float, Field(gt=0, lt=1)] = Field(
-        0.05, description="Turn-on does not finish while any overlap exceeds this fraction of "
-        "the smaller radius."
+        0.05,
+        description="Turn-on does not finish while any overlap exceeds this fraction of "
+        "the smaller radius.",
     )
     skip: bool = Field(False, description="Start the dynamic analysis from the given geometry.")
 

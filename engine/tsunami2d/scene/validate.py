@@ -23,9 +23,7 @@ class _Errors:
 
     def add(self, loc: tuple[str | int, ...], msg: str, value: Any) -> None:
         self.items.append(
-            InitErrorDetails(
-                type=PydanticCustomError("scene_check", msg), loc=loc, input=value
-            )
+            InitErrorDetails(type=PydanticCustomError("scene_check", msg), loc=loc, input=value)
         )
 
 
@@ -48,8 +46,11 @@ def check_scene(scene: Scene) -> Scene:
 
     def need_material(loc: tuple[str | int, ...], name: str) -> None:
         if name not in scene.materials:
-            err.add(loc, f"unknown material {name!r}; define it under 'materials' or use one of "
-                    f"{mats}", name)
+            err.add(
+                loc,
+                f"unknown material {name!r}; define it under 'materials' or use one of {mats}",
+                name,
+            )
 
     for i, b in enumerate(scene.bodies):
         need_material(("bodies", i, "material"), b.material)
@@ -77,26 +78,50 @@ def check_scene(scene: Scene) -> Scene:
                 if name not in body_names:
                     err.add(loc, f"unknown body {name!r}; name one of {body_names}", name)
                 elif name not in held:
-                    err.add(loc, f"body {name!r} is not held during turn-on, so there is nothing "
-                            "to release; set its hold_during_turn_on to true", name)
+                    err.add(
+                        loc,
+                        f"body {name!r} is not held during turn-on, so there is nothing "
+                        "to release; set its hold_during_turn_on to true",
+                        name,
+                    )
             if d.time > scene.run.duration:
-                err.add(("disturbances", i, "time"), f"release at t = {d.time} s is after the "
-                        f"end of the analysis ({scene.run.duration} s)", d.time)
+                err.add(
+                    ("disturbances", i, "time"),
+                    f"release at t = {d.time} s is after the "
+                    f"end of the analysis ({scene.run.duration} s)",
+                    d.time,
+                )
 
     if scene.domain is not None:
         dom = scene.domain
         for i in range(len(scene.bodies)):
             pts = _body_points(scene, i)
-            if (pts[:, 0].min() < dom.xmin or pts[:, 0].max() > dom.xmax
-                    or pts[:, 1].min() < dom.ymin or pts[:, 1].max() > dom.ymax):
-                err.add(("bodies", i), f"body {scene.bodies[i].name!r} lies partly outside the "
-                        "domain; enlarge 'domain' or move the body", scene.bodies[i].name)
+            if (
+                pts[:, 0].min() < dom.xmin
+                or pts[:, 0].max() > dom.xmax
+                or pts[:, 1].min() < dom.ymin
+                or pts[:, 1].max() > dom.ymax
+            ):
+                err.add(
+                    ("bodies", i),
+                    f"body {scene.bodies[i].name!r} lies partly outside the "
+                    "domain; enlarge 'domain' or move the body",
+                    scene.bodies[i].name,
+                )
         for i, e in enumerate(scene.elements):
             c = np.asarray(e.corners)
-            if (c[:, 0].min() < dom.xmin or c[:, 0].max() > dom.xmax
-                    or c[:, 1].min() < dom.ymin or c[:, 1].max() > dom.ymax):
-                err.add(("elements", i, "corners"), f"element {e.name!r} lies partly outside "
-                        "the domain; enlarge 'domain' or move the element", e.name)
+            if (
+                c[:, 0].min() < dom.xmin
+                or c[:, 0].max() > dom.xmax
+                or c[:, 1].min() < dom.ymin
+                or c[:, 1].max() > dom.ymax
+            ):
+                err.add(
+                    ("elements", i, "corners"),
+                    f"element {e.name!r} lies partly outside "
+                    "the domain; enlarge 'domain' or move the element",
+                    e.name,
+                )
 
     # Fixed elements that interpenetrate would push discs out of both at once.
     polys = [np.asarray(e.corners, dtype=float) for e in scene.elements]
@@ -104,9 +129,13 @@ def check_scene(scene: Scene) -> Scene:
         for j in range(i + 1, len(polys)):
             size = min(np.ptp(polys[i], axis=0).max(), np.ptp(polys[j], axis=0).max())
             if convex_polygons_overlap(polys[i], polys[j], 1e-6 * size):
-                err.add(("elements", j, "corners"), f"element {elem_names[j]!r} overlaps "
-                        f"element {elem_names[i]!r}; adjacent elements may share an edge or a "
-                        "corner but not overlap", elem_names[j])
+                err.add(
+                    ("elements", j, "corners"),
+                    f"element {elem_names[j]!r} overlaps "
+                    f"element {elem_names[i]!r}; adjacent elements may share an edge or a "
+                    "corner but not overlap",
+                    elem_names[j],
+                )
 
     if err.items:
         raise ValidationError.from_exception_data("Scene", err.items)
