@@ -318,7 +318,8 @@ class EnergyRecorder:
 
 
 class FrameRecorder:
-    """Disc positions (and velocities) and element corners at an interval."""
+    """Disc positions (and velocities) and element corners at an interval; discs removed from
+    the analysis (domain.on_exit = "remove") are written as NaN."""
 
     def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
         self.velocity = spec.velocity
@@ -339,10 +340,15 @@ class FrameRecorder:
         self.count += 1
         if self.ts is None:
             return
+        gone = s.by_gid(s.role) < 0  # removed from the analysis: written as NaN
         pos = np.stack([s.by_gid(s.x), s.by_gid(s.y)], axis=1)
+        pos[gone] = np.nan
         self.ts[0].append(step, t, pos)
         if self.ts[1] is not None:
-            vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1)
+            vel = np.stack(
+                [s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1
+            )
+            vel[gone] = np.nan
             self.ts[1].append(step, t, vel)
         self.ts[2].append(step, t, s.corners)
 
