@@ -133,6 +133,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_plugins(sub: Any) -> None:
+    """Subcommands of other installed packages (the service's ``serve``, the client's
+    ``submit``...), registered under the entry-point group ``tsunami2d.commands`` as a function
+    ``register(subparsers)``; the engine itself imports neither."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="tsunami2d.commands"):
+        try:
+            ep.load()(sub)
+        except ImportError:  # an optional extra that is not installed
+            continue
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tsunami2d`` command."""
     ap = argparse.ArgumentParser(prog="tsunami2d", description=__doc__.splitlines()[0])
@@ -150,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="directory (default: next to the result)")
     p.add_argument("--snapshots", type=int, default=8)
     p.set_defaults(func=_cmd_plot)
+    _add_plugins(sub)
     args = ap.parse_args(argv)
     try:
         return int(args.func(args))
