@@ -345,9 +345,7 @@ class FrameRecorder:
         pos[gone] = np.nan
         self.ts[0].append(step, t, pos)
         if self.ts[1] is not None:
-            vel = np.stack(
-                [s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1
-            )
+            vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1)
             vel[gone] = np.nan
             self.ts[1].append(step, t, vel)
         self.ts[2].append(step, t, s.corners)

@@ -29,7 +29,7 @@ from .recorders import build_recorders
 from .results import ResultWriter
 from .scene import parse_scene, to_si
 from .scene.schema import Scene
-from .stepper import Phase, Stepper
+from .stepper import Phase, Stepper, warm_up
 
 #: The watchdog stops a run when an overlap exceeds this fraction of the smaller radius.
 MAX_OVERLAP = 0.5
@@ -197,19 +197,19 @@ def simulate(
         writer.write_strings("particles/elements", "names", model.element_names)
     warnings: list[str] = []
     status = "complete"
-    t_compile = 0.0
     try:
-        # First step compiles the kernels (cached on disk after the first run).
+        # Compiling (or loading from the disk cache) every kernel on a two-disc model keeps the
+        # JIT cost out of the step rate, and shows it.
         c0 = time.perf_counter()
+        warm_up(plan)
+        t_compile = time.perf_counter() - c0
         s.phase = _phase(si, model, plan, turn_on=True)
         turn_on_steps, turn_on_time = 0, 0.0
         if not rc.turn_on.skip:
             turn_on_steps, turn_on_time = _turn_on(si, s, domain, progress, wall0, warnings)
-            t_compile = 0.0
         else:
             s.advance(1, stop_before_drift=True)
             turn_on_steps = 1
-        t_compile = time.perf_counter() - c0 if turn_on_steps <= TURN_ON_CHUNK else 0.0
         s.vx[:] = 0.0
         s.vy[:] = 0.0
         s.om[:] = 0.0

@@ -420,3 +420,47 @@ def _elastic(s: Stepper) -> float:
 
 def _element_overlaps(s: Stepper, ci: np.ndarray, ce: np.ndarray) -> np.ndarray:
     return contacts.element_overlaps(s.x, s.y, s.r, ci, ce, s.corners)
+
+
+def warm_up(plan: Plan) -> None:
+    """Compile (or load from the cache) the kernels a plan uses, on a two-disc model."""
+    from .model import Model, PairTables
+
+    one = np.ones((1, 1))
+    tables = PairTables(
+        one * 1e6,
+        one * 1e6,
+        one * 0.5,
+        one * 0.0,
+        one * 0.1,
+        one * 0.1,
+        np.zeros((1, 1), np.int64),
+        np.zeros((1, 1, 8)),
+        np.zeros((1, 1, 8)),
+    )
+    m = Model(
+        x=np.array([0.0, 1.9]),
+        y=np.array([1.0, 1.0]),
+        r=np.ones(2),
+        mass=np.ones(2),
+        inertia=0.5 * np.ones(2),
+        mat=np.zeros(2, np.int32),
+        body=np.zeros(2, np.int32),
+        role=np.zeros(2, np.int8),
+        held=np.zeros(2, bool),
+        corners=np.array([[[-5.0, -1.0], [5.0, -1.0], [5.0, 0.05], [-5.0, 0.05]]]),
+        emat=np.zeros(1, np.int32),
+        element_names=["e"],
+        body_names=["b"],
+        material_names=["m"],
+        tables=tables,
+        gravity=9.8,
+        thickness=1.0,
+    )
+    s = Stepper(m, plan, 1e-4)
+    s.advance(2, stop_before_drift=True)
+    s.advance(1)
+    s.kinetic_energy()
+    s.elastic_energy()
+    s.max_overlap()
+    s._rebuild()
