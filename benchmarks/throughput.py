@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from tsunami2d.model import build_model, critical_time_step
-from tsunami2d.plan import make_plan
+from tsunami2d.physics_plan import make_plan
 from tsunami2d.scene import parse_scene
 from tsunami2d.stepper import Stepper
 

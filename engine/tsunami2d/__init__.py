@@ -33,7 +33,7 @@ __all__ = [
 
 if TYPE_CHECKING:
     from .errors import NumericalInstability
-    from .plan import Plan
+    from .physics_plan import Plan
     from .results import Result
     from .run import RunSummary
     from .scene import Scene
@@ -55,7 +55,7 @@ def parse_scene(data: Any) -> Scene:
 
 def plan(scene: Any) -> Plan:
     """The physics plan of a scene (Scene, dict or path): each term on/off with its reason."""
-    from .plan import make_plan
+    from .physics_plan import make_plan
     from .scene import parse_scene as _parse
 
     if isinstance(scene, str) and scene.endswith(".json"):

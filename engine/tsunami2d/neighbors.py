@@ -88,7 +88,9 @@ def cell_order(x: F64, y: F64, grid: Grid) -> tuple[I64, I64]:
 
 
 @nb.njit(parallel=True, **_JIT)
-def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill):
+def _pairs_pass(
+    x, y, r, cell_start, members, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill
+):
     # One routine for both passes keeps the count and the fill consistent by construction.
     n = x.size
     for i in nb.prange(n):
@@ -104,7 +106,8 @@ def _pairs_pass(x, y, r, cell_start, x0, y0, size, nx, ny, skin, counts, row_sta
                 if gx < 0 or gx >= nx:
                     continue
                 c = gy * nx + gx
-                for j in range(cell_start[c], cell_start[c + 1]):
+                for m in range(cell_start[c], cell_start[c + 1]):
+                    j = members[m]
                     if j <= i:
                         continue
                     dx = x[j] - x[i]
@@ -139,20 +142,53 @@ class PairList(NamedTuple):
     tpair: I64
 
 
-def build_pairs(x: F64, y: F64, r: F64, cell_start: I64, grid: Grid, skin: float) -> PairList:
-    """Half Verlet list of discs (sorted by cell) whose gap is below ``skin`` (m)."""
+def build_pairs(
+    x: F64, y: F64, r: F64, cell_start: I64, grid: Grid, skin: float, perm: I64 | None = None
+) -> PairList:
+    """Half Verlet list of discs whose gap is below ``skin`` (m). Discs are sorted by cell, or
+    ``perm`` lists them in cell order (the result of :func:`cell_order` when the arrays were
+    not permuted)."""
     n = x.size
+    members = np.arange(n, dtype=np.int64) if perm is None else perm
     counts = np.zeros(n, np.int64)
     dummy_i = np.zeros(1, np.int64)
     dummy_j = np.zeros(1, np.int32)
     g = grid
     _pairs_pass(
-        x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, dummy_i, dummy_j, False
+        x,
+        y,
+        r,
+        cell_start,
+        members,
+        g.x0,
+        g.y0,
+        g.size,
+        g.nx,
+        g.ny,
+        skin,
+        counts,
+        dummy_i,
+        dummy_j,
+        False,
     )
     row_start = _prefix(counts)
     pair_j = np.empty(int(row_start[-1]), np.int32)
     _pairs_pass(
-        x, y, r, cell_start, g.x0, g.y0, g.size, g.nx, g.ny, skin, counts, row_start, pair_j, True
+        x,
+        y,
+        r,
+        cell_start,
+        members,
+        g.x0,
+        g.y0,
+        g.size,
+        g.nx,
+        g.ny,
+        skin,
+        counts,
+        row_start,
+        pair_j,
+        True,
     )
     trow_start, tpair = _transpose(row_start, pair_j, n)
     return PairList(row_start, pair_j, trow_start, tpair)
@@ -311,4 +347,40 @@ def carry_history(old_keys: I64, old_values: F64, new_keys: I64) -> F64:
         return out
     order = np.argsort(old_keys, kind="stable")
     _merge(old_keys[order], old_values[order], new_keys, out)
+    return out
+
+
+@nb.njit(parallel=True, **_JIT)
+def carry_pair_history(old_row_start, old_pair_j, old_hist, new_to_old, row_start, pair_j):
+    """Shear-spring history of each new pair, looked up in the old half list through the
+    permutation ``new_to_old`` (new disc index -> old index): O(pairs), no sorting. The scalar
+    flips sign when the pair's row owner changed (its tangent is defined from the owner)."""
+    n = row_start.size - 1
+    out = np.zeros(pair_j.size)
+    for i in nb.prange(n):
+        oi = new_to_old[i]
+        for k in range(row_start[i], row_start[i + 1]):
+            oj = new_to_old[pair_j[k]]
+            a = min(oi, oj)
+            b = max(oi, oj)
+            for m in range(old_row_start[a], old_row_start[a + 1]):
+                if old_pair_j[m] == b:
+                    out[k] = old_hist[m] if a == oi else -old_hist[m]
+                    break
+    return out
+
+
+@nb.njit(parallel=True, **_JIT)
+def carry_element_history(old_start, old_elem, old_hist, new_to_old, start, elem):
+    """History of each new disc-element candidate from the old candidate list (see
+    :func:`carry_pair_history`)."""
+    n = start.size - 1
+    out = np.zeros(elem.size)
+    for i in nb.prange(n):
+        oi = new_to_old[i]
+        for k in range(start[i], start[i + 1]):
+            for m in range(old_start[oi], old_start[oi + 1]):
+                if old_elem[m] == elem[k]:
+                    out[k] = old_hist[m]
+                    break
     return out

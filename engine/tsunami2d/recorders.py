@@ -164,14 +164,11 @@ class GaugeRecorder:
             self.ts.append(step, t, eta)
 
     def summary(self) -> dict[str, Any]:
-        a = np.asarray(self.eta)
-        with np.errstate(invalid="ignore"):
-            return {
-                "x": self.x.tolist(),
-                "max_elevation": np.nanmax(a, axis=0).tolist()
-                if a.size and np.isfinite(a).any()
-                else [],
-            }
+        a = np.asarray(self.eta).reshape(-1, self.x.size)
+        wet = np.isfinite(a)
+        # A station that stayed dry has no maximum (NaN), without an all-NaN warning.
+        peak = np.where(wet.any(axis=0), np.where(wet, a, -np.inf).max(axis=0), np.nan)
+        return {"x": self.x.tolist(), "max_elevation": peak.tolist()}
 
 
 def _face(corners: np.ndarray, towards: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from . import __version__
 from .errors import NumericalInstability, TurnOnFailed
 from .integrate import finite_check
 from .model import Model, build_model, critical_time_step
-from .plan import Plan, make_plan
+from .physics_plan import Plan, make_plan
 from .recorders import build_recorders
 from .results import ResultWriter
 from .scene import parse_scene, to_si
@@ -86,9 +86,12 @@ def _domain(scene: Scene, model: Model) -> tuple[float, float, float, float]:
     if scene.domain is not None:
         d = scene.domain
         return d.xmin, d.xmax, d.ymin, d.ymax
-    pts = np.concatenate([np.stack([model.x, model.y], 1), model.corners.reshape(-1, 2)])
+    r = model.r[:, None]
+    xy = np.stack([model.x, model.y], 1)
+    pts = np.concatenate([xy - r, xy + r, model.corners.reshape(-1, 2)])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    span = float(max(hi - lo))
+    # Enlarged by the model's extent, and by at least 10 radii (a lone disc has no extent).
+    span = max(float(max(hi - lo)), 10.0 * float(model.r.max()))
     return lo[0] - span, hi[0] + span, lo[1] - span, hi[1] + span
 
 
@@ -169,7 +172,13 @@ def simulate(
     model = build_model(si)
     dtc, _what = critical_time_step(model)
     rc = si.run
-    dt = rc.safety_factor * dtc if rc.time_step == "auto" else float(rc.time_step)
+    if rc.time_step == "auto":
+        # Shortened so that the sample interval is a whole number of steps: samples then fall
+        # exactly on multiples of it.
+        interval = si.outputs.sample_interval
+        dt = interval / math.ceil(interval / (rc.safety_factor * dtc))
+    else:
+        dt = float(rc.time_step)
     s = Stepper(model, plan, dt)
     domain = _domain(si, model)
     writer = None
@@ -210,14 +219,6 @@ def simulate(
         else:
             s.advance(1, stop_before_drift=True)
             turn_on_steps = 1
-        s.vx[:] = 0.0
-        s.vy[:] = 0.0
-        s.om[:] = 0.0
-        s.vxp[:] = 0.0
-        s.vyp[:] = 0.0
-        s.omp[:] = 0.0
-        s.diss[:] = 0.0
-        s.work[:] = 0.0
         s.phase = _phase(si, model, plan, turn_on=False)
         recs, frames = build_recorders(si, s, writer)
         status = _dynamic(si, s, recs, frames, domain, progress, should_stop, wall0)
@@ -342,18 +343,19 @@ def _dynamic(
             ids = [s.model.body_names.index(b) for b in d.bodies]
             releases.setdefault(k, []).extend(ids)
     remove = si.domain is not None and si.domain.on_exit == "remove"
-    step0 = s.step - 1  # the turn-on ended before a drift: positions are those of step0
+    if 0 in releases:
+        s.release(releases.pop(0))
+    s.restart_at_rest()
+    step0 = s.step - 1  # the first kick of t = 0 is done, its drift pending
 
     def record(n: int) -> None:
         t = n * dt
-        if n % k_sample == 0:
+        if n % k_sample == 0 or n == n_total:
             for r in recs.values():
                 r.sample(s, t, n)
         if k_frame and n % k_frame == 0 and frames is not None:
             frames.sample(s, t, n)
 
-    if 0 in releases:
-        s.release(releases.pop(0))
     record(0)
     n = 0
     last_report = 0.0

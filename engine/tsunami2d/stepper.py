@@ -18,7 +18,7 @@ import numpy as np
 
 from . import contacts, integrate, neighbors
 from .model import Model
-from .plan import Plan
+from .physics_plan import Plan
 
 F64 = np.ndarray
 
@@ -37,6 +37,7 @@ class Phase:
 class Stepper:
     """Working state of one analysis and the step loop (SI units)."""
 
+    RESORT_EVERY = 8
     _PER_DISC = (
         "x",
         "y",
@@ -117,14 +118,9 @@ class Stepper:
     # -- neighbour lists -------------------------------------------------------------------
     def _rebuild(self, first: bool = False) -> None:
         ne = self.corners.shape[0]
-        if not first and self.frictional:
-            old_pkeys, old_psign = neighbors.pair_keys(
-                self.pairs.row_start, self.pairs.pair_j, self.gid, self.n
-            )
-            old_hist = self.hist * old_psign
-        if not first and self.frictional_e and ne:
-            old_ekeys = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
-            old_ehist = self.ehist
+        old_pairs = None if first else self.pairs
+        old_cand = None if first else self.cand
+        old_hist, old_ehist = self.hist, self.ehist
         if ne:
             lo = self.corners.reshape(-1, 2).min(axis=0)
             hi = self.corners.reshape(-1, 2).max(axis=0)
@@ -138,21 +134,37 @@ class Stepper:
             )
         self.grid = neighbors.make_grid(self.x, self.y, self.cell, box)
         perm, cell_start = neighbors.cell_order(self.x, self.y, self.grid)
-        for name in self._PER_DISC:
-            setattr(self, name, getattr(self, name)[perm])
-        self.pairs = neighbors.build_pairs(self.x, self.y, self.r, cell_start, self.grid, self.skin)
+        # Re-sorting by cell keeps neighbours close in memory; order decays slowly, so every
+        # RESORT_EVERY-th rebuild is enough (the cell list itself is rebuilt every time).
+        if first or self.rebuilds % self.RESORT_EVERY == 0:
+            for name in self._PER_DISC:
+                setattr(self, name, getattr(self, name)[perm])
+            new_to_old = perm
+            sorted_now = True
+        else:
+            new_to_old = np.arange(self.n, dtype=np.int64)
+            sorted_now = False
+        self.pairs = neighbors.build_pairs(
+            self.x,
+            self.y,
+            self.r,
+            cell_start,
+            self.grid,
+            self.skin,
+            perm=None if sorted_now else perm,
+        )
         npairs = self.pairs.pair_j.size
         self.pfx = np.zeros(npairs)
         self.pfy = np.zeros(npairs)
         self.pft = np.zeros(npairs)
-        if self.frictional:
-            keys, sign = neighbors.pair_keys(
-                self.pairs.row_start, self.pairs.pair_j, self.gid, self.n
-            )
-            self.hist = (
-                np.zeros(npairs)
-                if first
-                else neighbors.carry_history(old_pkeys, old_hist, keys) * sign
+        if self.frictional and old_pairs is not None:
+            self.hist = neighbors.carry_pair_history(
+                old_pairs.row_start,
+                old_pairs.pair_j,
+                old_hist,
+                new_to_old,
+                self.pairs.row_start,
+                self.pairs.pair_j,
             )
         else:
             self.hist = np.zeros(npairs)
@@ -160,9 +172,15 @@ class Stepper:
             self.x, self.y, self.r, self.corners, self.grid, self.skin
         )
         nc = self.cand.elem.size
-        if self.frictional_e and ne and not first:
-            keys_e = neighbors.element_keys(self.cand.start, self.cand.elem, self.gid, ne)
-            self.ehist = neighbors.carry_history(old_ekeys, old_ehist, keys_e)
+        if self.frictional_e and ne and old_cand is not None:
+            self.ehist = neighbors.carry_element_history(
+                old_cand.start,
+                old_cand.elem,
+                old_ehist,
+                new_to_old,
+                self.cand.start,
+                self.cand.elem,
+            )
         else:
             self.ehist = np.zeros(nc)
         self.efx = np.zeros(nc)
@@ -331,6 +349,30 @@ class Stepper:
             else:
                 self._check_lists()
 
+    def restart_at_rest(self) -> None:
+        """Start a phase from the current positions at rest: velocities and energy
+        accumulators are zeroed and the first kick (forces at these positions, no dashpot
+        velocity) is applied; its drift is pending, so the state is that of t_0."""
+        for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp, self.diss, self.work):
+            a[:] = 0.0
+        if self.drift_pending:
+            self.step -= 1  # the pending drift belonged to the kick being replaced
+        self.forces()
+        # A half kick, v(1/2) = v(0) + dt/2 a(0), with v(-1/2) = -v(1/2) so that the velocity
+        # at t_0 is exactly 0: the start is then second-order accurate (y = y0 - g t^2/2 exactly
+        # at every step under constant acceleration).
+        dt = self.dt
+        self.dt = 0.5 * dt
+        try:
+            self._kick(drift=False, save_prev=False)
+        finally:
+            self.dt = dt
+        self.vxp[:] = -self.vx
+        self.vyp[:] = -self.vy
+        self.omp[:] = -self.om
+        self.step += 1
+        self.drift_pending = True
+
     @property
     def time_of_positions(self) -> float:
         """Time of the current positions, s (relative to the start of the phase's step count)."""
@@ -344,7 +386,9 @@ class Stepper:
         return out
 
     def kinetic_energy(self) -> float:
-        """KE at t_n, J: m v(n-1/2).v(n+1/2)/2, right after a ``stop_before_drift`` step."""
+        """KE at t_n, J, right after a ``stop_before_drift`` step: m v(n-1/2).v(n+1/2)/2, the
+        form leapfrog conserves with the spring energy (the square of the mean velocity
+        oscillates by ~(omega dt)^2/4 of the contact energy)."""
         m = 1.0 / self.inv_m
         ke = 0.5 * np.sum(m * (self.vx * self.vxp + self.vy * self.vyp))
         if self.rotate:

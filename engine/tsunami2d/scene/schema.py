@@ -250,7 +250,7 @@ class Runup(_Model):
 
     name: str = Field(min_length=1)
     elements: list[str] = Field(min_length=1)
-    still_water_level: Length | None = Field(
+    still_water_level: Annotated[float | None, Dim("length")] = Field(
         None, description="Default: measured from the settled water at the end of turn-on."
     )
     direction: Literal[1, -1] = Field(1, description="+1: the shore rises towards +x.")

@@ -1,0 +1,328 @@
+"""simulate(): HDF5 round trip, cancellation, the watchdog, and the seed case."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import pathlib
+from typing import Any
+
+import h5py
+import numpy as np
+import pytest
+
+import tsunami2d
+from tsunami2d.model import build_model, critical_time_step
+from tsunami2d.scene import parse_scene, to_si
+
+EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "reservoir_rockfall.json"
+
+DT = 1e-4  # s; 0.2 of the critical step of BOX (checked below) and a divisor of the intervals
+BOX: dict[str, Any] = {
+    "name": "box",
+    "materials": {
+        "water": {"density": 1000.0, "normal_stiffness": 2e6},
+        "wall": {"density": 2600.0, "normal_stiffness": 2e6},
+    },
+    "bodies": [
+        {
+            "name": "water",
+            "material": "water",
+            "role": "water",
+            "fill": {"polygon": [[0, 0], [0.15, 0], [0.15, 0.1], [0, 0.1]], "radius": 0.01},
+        }
+    ],
+    "elements": [
+        {
+            "name": "floor",
+            "material": "wall",
+            "corners": [[-0.05, -0.05], [0.45, -0.05], [0.45, 0], [-0.05, 0]],
+        },
+        {
+            "name": "left",
+            "material": "wall",
+            "corners": [[-0.05, 0], [0, 0], [0, 0.5], [-0.05, 0.5]],
+        },
+        {
+            "name": "right",
+            "material": "wall",
+            "corners": [[0.4, 0], [0.45, 0], [0.45, 0.5], [0.4, 0.5]],
+        },
+    ],
+    "run": {"duration": 0.2, "time_step": DT, "turn_on": {"skip": True}},
+    "outputs": {
+        "sample_interval": 0.01,
+        "runup": [{"name": "right", "elements": ["floor", "right"]}],
+        "gauges": {"x": [0.05, 0.2, 0.35]},
+        "walls": [{"element": "right"}, {"element": "floor"}],
+        "energy": True,
+        "frames": {"interval": 0.05},
+    },
+}
+N_SAMPLES = round(0.2 / 0.01) + 1  # duration / sample_interval + 1 (t = 0 included)
+N_FRAMES = round(0.2 / 0.05) + 1
+
+
+def box(**outputs: Any) -> dict[str, Any]:
+    d = copy.deepcopy(BOX)
+    if outputs:
+        d["outputs"] = outputs
+    return d
+
+
+def n_discs(scene: dict[str, Any]) -> int:
+    return build_model(to_si(parse_scene(scene))).n_discs
+
+
+def test_box_time_step_is_stable() -> None:
+    dtc, _ = critical_time_step(build_model(to_si(parse_scene(box()))))
+    assert DT <= 0.25 * dtc
+
+
+@pytest.mark.filterwarnings("ignore:All-NaN slice encountered")  # see test_dry_gauge_is_quiet
+def test_hdf5_round_trip(tmp_path: pathlib.Path) -> None:
+    """Exact checks of the file layout: counts, shapes, units, the stored scene. The physics
+    is checked only loosely (the water spreads to the right: it moves, stays in the box)."""
+    out = tmp_path / "box.h5"
+    scene = box()
+    summary = tsunami2d.simulate(scene, out=out)
+    assert summary.status == "complete" and summary.path == str(out)
+    assert summary.dt == DT and summary.steps == round(0.2 / DT)
+    assert out.exists() and not pathlib.Path(f"{out}.partial").exists()
+    n = n_discs(scene)
+    assert summary.n_discs == n and summary.n_elements == 3
+
+    r = tsunami2d.open_result(out)
+    assert r.status == "complete" and r.complete and r.diagnosis is None
+    assert r.units == "SI" and r.engine_version == tsunami2d.__version__
+    # The scene as given (validated and dumped with its defaults) is stored verbatim.
+    assert r.scene == json.loads(parse_scene(scene).model_dump_json(by_alias=True))
+    assert r.scene["outputs"]["sample_interval"] == 0.01 and r.scene["name"] == "box"
+    assert r.plan["record_frames"]["on"] and r.plan["turn_on"]["on"] is False
+    assert r.metadata["n_discs"] == n and r.metadata["dt"] == DT
+    assert r.summary["status"] == "complete"
+    assert r.element_names == ["floor", "left", "right"] and r.body_names == ["water"]
+    assert r.disc_radius is not None and r.disc_radius.shape == (n,)
+    assert r.disc_mass is not None
+    np.testing.assert_allclose(r.disc_mass, 1000.0 * math.pi * r.disc_radius**2, rtol=1e-12)
+    assert r.disc_role is not None and np.all(r.disc_role == 0)
+
+    t_expected = np.arange(N_SAMPLES) * 0.01
+    assert set(r.runup) == {"right"}
+    assert set(r.walls) == {"right", "floor"}
+    series = [r.runup["right"].time, r.walls["right"].time, r.walls["floor"].time]
+    assert r.gauges is not None and r.energy is not None
+    series += [r.gauges.time, r.energy.time]
+    for t in series:
+        assert len(t) == N_SAMPLES
+        np.testing.assert_allclose(t, t_expected, rtol=0, atol=1e-12)
+    assert r.gauges.elevation.shape == (N_SAMPLES, 3)
+    np.testing.assert_allclose(r.gauges.x, [0.05, 0.2, 0.35])
+    assert r.walls["right"].force.shape == (N_SAMPLES, 2)
+    assert r.walls["right"].face_normal == pytest.approx([-1.0, 0.0])  # faces the water
+    assert r.energy.kinetic.shape == (N_SAMPLES,)
+
+    f = r.frames
+    assert f is not None and len(f) == N_FRAMES
+    assert f.position.shape == (N_FRAMES, n, 2)
+    assert f.velocity is not None and f.velocity.shape == (N_FRAMES, n, 2)
+    assert f.element_corners is not None and f.element_corners.shape == (N_FRAMES, 3, 4, 2)
+    np.testing.assert_allclose(f.time, np.arange(N_FRAMES) * 0.05, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(f.step, np.arange(N_FRAMES) * 500)
+    assert np.all(f.velocity[0] == 0.0)  # the dynamic analysis starts from rest
+    assert np.max(f.position[-1, :, 0]) > np.max(f.position[0, :, 0]) + 0.02  # it spread
+    assert np.all((f.position[-1, :, 0] > 0) & (f.position[-1, :, 0] < 0.4))
+
+    # Units are recorded on the datasets (always SI).
+    with h5py.File(out, "r") as h:
+        assert h["parameters"].attrs["units"] == "SI"
+        assert h["observables/walls/right/force/value"].attrs["unit"] == "N/m"
+        assert h["observables/walls/right/moment/value"].attrs["unit"] == "N m/m"
+        assert h["observables/energy/kinetic/value"].attrs["unit"] == "J"
+        assert h["observables/runup/right/elevation/value"].attrs["unit"] == "m"
+        assert h["observables/gauges/elevation/time"].attrs["unit"] == "s"
+        assert h["particles/discs/position/value"].attrs["unit"] == "m"
+        assert h["particles/discs/radius"].attrs["unit"] == "m"
+
+
+def test_us_scene_results_are_si(tmp_path: pathlib.Path) -> None:
+    """A US scene's file says units = "US" and keeps the scene in feet, but the data are SI."""
+    scene = box()
+    scene["units"] = "US"
+    ft = 0.3048
+    for b in scene["bodies"]:
+        b["fill"]["polygon"] = [[x / ft, y / ft] for x, y in b["fill"]["polygon"]]
+        b["fill"]["radius"] /= ft
+    for e in scene["elements"]:
+        e["corners"] = [[x / ft, y / ft] for x, y in e["corners"]]
+    for m in scene["materials"].values():
+        m["density"] /= 4.4482216152605 / ft**4  # slug/ft^3
+        m["normal_stiffness"] /= 4.4482216152605 / ft  # lbf/ft
+    scene["outputs"] = {"sample_interval": 0.05, "frames": {"interval": 0.1}}
+    out = tmp_path / "us.h5"
+    tsunami2d.simulate(scene, out=out)
+    r = tsunami2d.open_result(out)
+    assert r.units == "US" and r.scene["units"] == "US"
+    assert r.scene["bodies"][0]["fill"]["radius"] == pytest.approx(0.01 / ft)
+    assert r.disc_radius is not None
+    np.testing.assert_allclose(r.disc_radius, 0.01, rtol=1e-12)  # metres in the file
+    assert r.frames is not None and np.max(r.frames.position[0, :, 0]) < 0.15
+
+
+def test_dry_gauge_is_quiet() -> None:
+    """A station the water never reaches records NaN; summarising it must not warn (a
+    RuntimeWarning from the engine would be an error under -W error)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        summary = tsunami2d.simulate(box(sample_interval=0.05, gauges={"x": [0.05, 0.39]}))
+    assert math.isnan(summary.recorders["gauges"]["max_elevation"][1])
+
+
+def test_outputs_without_frames_have_no_frames_group(tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "noframes.h5"
+    tsunami2d.simulate(
+        box(sample_interval=0.05, energy=True, walls=[{"element": "floor"}]), out=out
+    )
+    r = tsunami2d.open_result(out)
+    assert r.frames is None
+    assert r.energy is not None and len(r.energy.time) == round(0.2 / 0.05) + 1
+    assert r.runup == {} and r.gauges is None and set(r.walls) == {"floor"}
+    with h5py.File(out, "r") as h:
+        assert "position" not in h["particles/discs"]
+        assert "velocity" not in h["particles/discs"]
+        assert "corners" not in h.get("particles/elements", {})
+        assert "gauges" not in h["observables"] and "runup" not in h["observables"]
+
+
+def test_should_stop_cancels(tmp_path: pathlib.Path) -> None:
+    calls = []
+
+    def stop() -> bool:
+        calls.append(1)
+        return len(calls) >= 3
+
+    out = tmp_path / "cancel.h5"
+    summary = tsunami2d.simulate(box(sample_interval=0.01, energy=True), out=out, should_stop=stop)
+    assert summary.status == "cancelled" and len(calls) == 3
+    assert summary.steps < round(0.2 / DT)
+    r = tsunami2d.open_result(out)
+    assert r.status == "cancelled"
+    assert r.energy is not None and len(r.energy.time) == 4  # t = 0 and three chunks
+
+
+def test_progress_is_reported() -> None:
+    seen: list[Any] = []
+    tsunami2d.simulate(box(sample_interval=0.05), progress=seen.append)
+    assert seen and seen[-1].phase == "dynamic" and seen[-1].fraction == pytest.approx(1.0)
+    assert all(0.0 <= p.fraction <= 1.0 for p in seen)
+
+
+def free_fall_scene(domain: bool) -> dict[str, Any]:
+    d: dict[str, Any] = {
+        "materials": {"w": {"density": 1000.0, "normal_stiffness": 1e6}},
+        "bodies": [{"name": "b", "material": "w", "role": "water", "discs": [[0.0, 10.0, 0.1]]}],
+        "run": {"duration": 0.1, "time_step": 1e-3, "turn_on": {"skip": True}},
+        "outputs": {"frames": {"interval": 0.01}},
+    }
+    if domain:
+        d["domain"] = {"xmin": -1.0, "xmax": 1.0, "ymin": 0.0, "ymax": 11.0}
+    return d
+
+
+def test_simulate_free_fall(tmp_path: pathlib.Path) -> None:
+    """Through simulate and the frames: a lone disc starts from rest at t = 0 and falls as
+    y0 - g t^2 / 2 within the O(dt) error of a leapfrog start, g dt t / 2 (+ rounding)."""
+    out = tmp_path / "fall.h5"
+    tsunami2d.simulate(free_fall_scene(domain=True), out=out)
+    f = tsunami2d.open_result(out).frames
+    assert f is not None and len(f) == 11
+    y = f.position[:, 0, 1]
+    g, dt = 9.80665, 1e-3
+    assert y[0] == 10.0
+    assert np.all(np.abs(y - (10.0 - g * f.time**2 / 2)) <= g * dt * f.time / 2 + 1e-12)
+    assert np.all(f.position[:, 0, 0] == 0.0)
+
+
+def test_single_disc_without_domain_runs() -> None:
+    assert tsunami2d.simulate(free_fall_scene(domain=False)).status == "complete"
+
+
+def test_results_do_not_depend_on_the_thread_count() -> None:
+    """The kernels never let two threads write one disc (pair rows, then a gather through the
+    transposed list), so one and two threads give bit-identical trajectories (exact)."""
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 threads")
+    scene = box(sample_interval=0.01, energy=True)
+    scene["run"]["duration"] = 0.05
+    before = numba.get_num_threads()
+    results = []
+    try:
+        for n in (1, 2):
+            numba.set_num_threads(n)
+            s = tsunami2d.simulate(scene)
+            results.append((s.rebuilds, s.recorders["energy"]))
+    finally:
+        numba.set_num_threads(before)
+    assert results[0] == results[1]
+
+
+def test_huge_time_step_raises_numerical_instability(tmp_path: pathlib.Path) -> None:
+    """10x the critical step: the watchdog stops the run, closes the file as incomplete with
+    the diagnosis, and raises with a report that says what went wrong and what to do."""
+    scene = box(sample_interval=0.01, energy=True)
+    dtc, _ = critical_time_step(build_model(to_si(parse_scene(scene))))
+    scene["run"]["time_step"] = 10.0 * dtc
+    out = tmp_path / "blowup.h5"
+    with pytest.raises(tsunami2d.NumericalInstability) as info:
+        tsunami2d.simulate(scene, out=out)
+    report = info.value.report
+    for key in ("quantity", "time_step", "fix"):
+        assert key in report, key
+    assert report["time_step"] == pytest.approx(10.0 * dtc)
+    assert isinstance(report["fix"], str) and report["fix"]
+    r = tsunami2d.open_result(out)
+    assert r.status == "incomplete"
+    assert r.diagnosis is not None and json.loads(r.diagnosis)["quantity"] == report["quantity"]
+    assert r.summary["status"] == "incomplete"
+
+
+def seed_scene(duration: float, turn_on_max: float) -> dict[str, Any]:
+    d = json.loads(EXAMPLE.read_text(encoding="utf-8"))
+    d["run"]["duration"] = duration
+    d["run"]["turn_on"]["max_time"] = turn_on_max
+    return d
+
+
+def test_seed_case_short_run(tmp_path: pathlib.Path) -> None:
+    """The first 2 s of the seed case (turn-on limited to 10 s): completes, nothing leaves
+    the domain yet, and the energy books close (1 % of the initial potential energy)."""
+    summary = tsunami2d.simulate(seed_scene(2.0, 10.0))
+    assert summary.status == "complete"
+    assert summary.removed_discs == 0
+    assert summary.n_discs > 500 and summary.n_elements == 7
+    assert summary.recorders["energy"]["max_balance_error_fraction"] < 0.01
+
+
+@pytest.mark.slow
+def test_seed_case_full(tmp_path: pathlib.Path) -> None:
+    """The whole 60 s seed case. Loose physical checks: water runs up the right shore; the
+    wave reaches the cliff at ~1100 ft from the slide at ~sqrt(g h) ~ 57 ft/s, i.e. ~19 s
+    after the release in the paper, so its force peaks between 8 s and 40 s; the energy
+    balance stays within 1 % of the initial potential energy (removed spray is booked as
+    dissipated)."""
+    out = tmp_path / "seed.h5"
+    summary = tsunami2d.simulate(seed_scene(60.0, 60.0), out=out)
+    assert summary.status == "complete"
+    rec = summary.recorders
+    assert rec["runup/right_shore"]["max_elevation"] > 0
+    assert 8.0 < rec["walls/cliff"]["time_of_peak_normal_force"] < 40.0
+    assert rec["walls/cliff"]["peak_normal_force"] > 0
+    assert rec["energy"]["max_balance_error_fraction"] < 0.01
+    r = tsunami2d.open_result(out, load_frames=False)
+    assert r.status == "complete" and r.units == "US"
+    assert r.runup["right_shore"].max_elevation > 0
