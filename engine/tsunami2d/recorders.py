@@ -267,6 +267,8 @@ class WallRecorder:
             "peak_moment": float(m[km]),
             "time_of_peak_moment": float(t[km]),
             "impulse_normal": float(np.trapezoid(fn, t)) if t.size > 1 else 0.0,
+            # When water first loads a wall that was dry at t = 0: the wave's arrival.
+            "time_of_first_load": float(t[np.argmax(fn > 0)]) if (fn > 0).any() else math.nan,
             "moment_point": self.point.tolist(),
             "face_normal": self.normal.tolist(),
         }

@@ -1,7 +1,7 @@
 """An analysis: plan -> setup -> gravity turn-on -> dynamic analysis -> recorders -> HDF5.
 
 Contract: :func:`simulate` runs a scene in chunks of steps between events (samples, frames,
-releases), calling ``progress`` after each chunk and stopping cleanly when ``should_stop``
+disturbance events), calling ``progress`` after each chunk and stopping cleanly when ``should_stop``
 returns True. A watchdog checks every chunk for non-finite values, excessive overlap and zones
 leaving the domain; on a violation the partial results are closed as "incomplete" with the
 diagnosis and :class:`NumericalInstability` is raised. The result file is written under a
@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .disturbances import Disturbance, build_disturbances
 from .errors import NumericalInstability, TurnOnFailed
 from .integrate import finite_check
 from .model import Model, build_model, critical_time_step
@@ -336,16 +337,18 @@ def _dynamic(
     k_frame = (
         max(1, int(round(si.outputs.frames.interval / dt))) if si.outputs.frames is not None else 0
     )
-    releases: dict[int, list[int]] = {}
-    for d in si.disturbances:
-        if d.kind == "release":
-            k = int(round(d.time / dt))
-            ids = [s.model.body_names.index(b) for b in d.bodies]
-            releases.setdefault(k, []).extend(ids)
-    remove = si.domain is not None and si.domain.on_exit == "remove"
-    if 0 in releases:
-        s.release(releases.pop(0))
+    events: dict[int, list[Disturbance]] = {}
+    for d in build_disturbances(si, s.model.body_names):
+        for k in d.event_steps(dt):
+            events.setdefault(k, []).append(d)
+
+    def act(n: int) -> None:
+        for d in events.pop(n, []):
+            d.apply(s, n, dt)
+
+    act(0)
     s.restart_at_rest()
+    remove = si.domain is not None and si.domain.on_exit == "remove"
     step0 = s.step - 1  # the first kick of t = 0 is done, its drift pending
 
     def record(n: int) -> None:
@@ -363,7 +366,7 @@ def _dynamic(
         nxt = min(n_total, (n // k_sample + 1) * k_sample)
         if k_frame:
             nxt = min(nxt, (n // k_frame + 1) * k_frame)
-        for k in releases:
+        for k in events:
             if n < k < nxt:
                 nxt = k
         s.advance(nxt - n, stop_before_drift=True)
@@ -371,8 +374,7 @@ def _dynamic(
         assert s.step - 1 - step0 == n
         t = n * dt
         _watchdog(s, domain, t, "dynamic", remove)
-        if n in releases:
-            s.release(releases.pop(n))
+        act(n)
         record(n)
         now = time.perf_counter()
         if progress is not None and (now - last_report > 0.1 or n >= n_total):
