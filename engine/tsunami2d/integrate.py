@@ -21,6 +21,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from . import contacts
 from .contacts import FASTMATH
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
@@ -170,3 +171,213 @@ def finite_check(x, y, vx, vy):
         if bad[i]:
             return i
     return -1
+
+
+@nb.njit(**_JIT)
+def _lists_stale(disp2, skin):
+    return 2.0 * math.sqrt(disp2.max()) > skin
+
+
+@nb.njit(**_JIT)
+def run_steps(
+    nsteps,
+    stop_before_drift,
+    drift_pending,
+    skin,
+    nchunks,
+    x,
+    y,
+    th,
+    vx,
+    vy,
+    om,
+    r,
+    inv_m,
+    inv_i,
+    mat,
+    free,
+    row_start,
+    pair_j,
+    trow_start,
+    tpair,
+    hist,
+    pfx,
+    pfy,
+    pft,
+    fx,
+    fy,
+    tq,
+    diss,
+    work,
+    estart,
+    eelem,
+    corners,
+    ecen,
+    evel,
+    eom,
+    emat,
+    ehist,
+    efx,
+    efy,
+    eqx,
+    eqy,
+    kn,
+    ks,
+    mu,
+    coh,
+    zn,
+    zs,
+    env_n,
+    env_sig,
+    env_tau,
+    thickness,
+    dt,
+    g,
+    alpha_g,
+    alpha_loc,
+    frictional,
+    frictional_e,
+    rotate,
+    damped,
+    track,
+    store,
+    has_elements,
+    vxp,
+    vyp,
+    omp,
+    x_ref,
+    y_ref,
+    disp2,
+):
+    """Up to ``nsteps`` whole steps (drift if pending, contact forces, gather + kick + drift)
+    without returning to Python. Returns (steps done, drift pending, lists stale): it stops
+    early, before computing forces on stale lists, as soon as a disc has moved more than half
+    the skin since the lists were built; the caller rebuilds them and calls again."""
+    done = 0
+    while done < nsteps:
+        if drift_pending:
+            drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, disp2)
+            drift_pending = False
+            if _lists_stale(disp2, skin):
+                return done, False, True
+        contacts.disc_pairs(
+            x,
+            y,
+            vx,
+            vy,
+            om,
+            r,
+            inv_m,
+            mat,
+            row_start,
+            pair_j,
+            kn,
+            ks,
+            mu,
+            coh,
+            zn,
+            zs,
+            env_n,
+            env_sig,
+            env_tau,
+            thickness,
+            dt,
+            frictional,
+            damped,
+            track,
+            hist,
+            pfx,
+            pfy,
+            pft,
+            fx,
+            fy,
+            tq,
+            diss,
+        )
+        if has_elements:
+            contacts.disc_elements(
+                x,
+                y,
+                vx,
+                vy,
+                om,
+                r,
+                inv_m,
+                mat,
+                estart,
+                eelem,
+                corners,
+                ecen,
+                evel,
+                eom,
+                emat,
+                kn,
+                ks,
+                mu,
+                coh,
+                zn,
+                zs,
+                env_n,
+                env_sig,
+                env_tau,
+                thickness,
+                dt,
+                frictional_e,
+                damped,
+                track,
+                store,
+                ehist,
+                efx,
+                efy,
+                eqx,
+                eqy,
+                fx,
+                fy,
+                tq,
+                diss,
+                work,
+            )
+        hold = stop_before_drift and done == nsteps - 1
+        gather_kick_drift(
+            nchunks,
+            x,
+            y,
+            th,
+            vx,
+            vy,
+            om,
+            r,
+            inv_m,
+            inv_i,
+            free,
+            trow_start,
+            tpair,
+            pfx,
+            pfy,
+            pft,
+            fx,
+            fy,
+            tq,
+            g,
+            dt,
+            alpha_g,
+            alpha_loc,
+            rotate,
+            frictional,
+            not hold,
+            hold,
+            vxp,
+            vyp,
+            omp,
+            x_ref,
+            y_ref,
+            track,
+            diss,
+            disp2,
+        )
+        done += 1
+        if hold:
+            drift_pending = True
+        elif _lists_stale(disp2, skin):
+            return done, False, True
+    return done, drift_pending, False

@@ -132,7 +132,13 @@ class Stepper:
                 float(self.x.max()),
                 float(self.y.max()),
             )
-        self.grid = neighbors.make_grid(self.x, self.y, self.cell, box)
+        # Removed discs (role -1) are parked where they left the domain: they must not
+        # stretch the grid (they fall into its edge cells, far from everything).
+        live = self.role >= 0
+        if live.all():
+            self.grid = neighbors.make_grid(self.x, self.y, self.cell, box)
+        else:
+            self.grid = neighbors.make_grid(self.x[live], self.y[live], self.cell, box)
         perm, cell_start = neighbors.cell_order(self.x, self.y, self.grid)
         # Re-sorting by cell keeps neighbours close in memory; order decays slowly, so every
         # RESORT_EVERY-th rebuild is enough (the cell list itself is rebuilt every time).
@@ -321,33 +327,30 @@ class Stepper:
 
     def advance(self, nsteps: int, stop_before_drift: bool = False) -> None:
         """Run ``nsteps`` steps. With ``stop_before_drift`` the state afterwards is that of the
-        instant t_n = step * dt of the last force evaluation (for recording)."""
-        for s in range(nsteps):
-            if self.drift_pending:
-                integrate.drift_only(
-                    self.nchunks,
-                    self.x,
-                    self.y,
-                    self.th,
-                    self.vx,
-                    self.vy,
-                    self.om,
-                    self.free,
-                    self.dt,
-                    self.x_ref,
-                    self.y_ref,
-                    self.disp2,
-                )
-                self.drift_pending = False
-                self._check_lists()
-            self.forces()
-            hold = stop_before_drift and s == nsteps - 1
-            self._kick(drift=not hold, save_prev=hold)
-            self.step += 1
-            if hold:
-                self.drift_pending = True
-            else:
-                self._check_lists()
+        instant t_n = step * dt of the last force evaluation (for recording). The steps run in
+        one compiled loop; it returns here only to rebuild the neighbour lists."""
+        t = self.t
+        p = self.phase
+        remaining = nsteps
+        while remaining > 0:
+            done, self.drift_pending, stale = integrate.run_steps(
+                remaining, stop_before_drift, self.drift_pending, self.skin, self.nchunks,
+                self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
+                self.inv_i, self.mat, self.free, self.pairs.row_start, self.pairs.pair_j,
+                self.pairs.trow_start, self.pairs.tpair, self.hist, self.pfx, self.pfy,
+                self.pft, self.fx, self.fy, self.tq, self.diss, self.work, self.cand.start,
+                self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
+                self.ehist, self.efx, self.efy, self.eqx, self.eqy, t.kn, t.ks, t.mu, t.coh,
+                p.zn, p.zs, t.env_n, t.env_sig, t.env_tau, self.model.thickness, self.dt,
+                self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
+                self.frictional_e, self.rotate, p.damped, self.track,
+                self.store_element_forces, self.corners.shape[0] > 0, self.vxp, self.vyp,
+                self.omp, self.x_ref, self.y_ref, self.disp2,
+            )  # fmt: skip
+            self.step += done
+            remaining -= done
+            if stale:
+                self._rebuild()
 
     def restart_at_rest(self) -> None:
         """Start a phase from the current positions at rest: velocities and energy
