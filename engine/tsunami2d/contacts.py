@@ -25,8 +25,11 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-# fastmath without nnan/ninf: the watchdog's NaN checks must survive optimisation.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# fastmath without nnan/ninf: the watchdog's NaN checks must survive optimisation. Without
+# reassoc/contract too: with them, a kernel compiled inside the step loop and the same kernel
+# loaded from the cache rounded differently, and a chaotic assembly then diverged between a
+# first and a second run of the same scene. Results are bitwise reproducible this way.
+FASTMATH = {"nsz", "arcp", "afn"}
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 
 

@@ -129,6 +129,24 @@ def _watchdog(
                 "fix": "reduce the time step (run.safety_factor) or stiffen the materials",
             },
         )
+    ratio, gi, e = s.max_element_overlap()
+    if ratio > MAX_OVERLAP:
+        name = s.model.element_names[e]
+        raise NumericalInstability(
+            f"disc {gi} overlaps element {name!r} by {ratio:.3g} of its radius at t = {t:.4g} s "
+            f"(limit {MAX_OVERLAP}{'; its centre is inside: tunnelling' if ratio > 1 else ''}); "
+            f"time step {s.dt:.4g} s",
+            {
+                **base,
+                "quantity": "disc-element overlap / radius",
+                "value": ratio,
+                "limit": MAX_OVERLAP,
+                "zones": [gi],
+                "elements": [name],
+                "fix": "reduce the time step (run.safety_factor), stiffen the element's "
+                "material, or make the element thicker",
+            },
+        )
     out = (s.x < domain[0]) | (s.x > domain[1]) | (s.y < domain[2]) | (s.y > domain[3])
     out &= s.role >= 0
     if out.any() and remove:

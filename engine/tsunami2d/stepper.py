@@ -417,6 +417,18 @@ class Stepper:
         j = int(partner[i])
         return float(ratio[i]), int(self.gid[i]), int(self.gid[j]) if j >= 0 else -1
 
+    def max_element_overlap(self) -> tuple[float, int, int]:
+        """Largest disc-element overlap / disc radius (above 1: the centre is inside the
+        element, the disc is tunnelling), the disc's gid and the element index."""
+        if self.corners.shape[0] == 0 or self.cand.elem.size == 0:
+            return 0.0, -1, -1
+        ci = np.repeat(np.arange(self.n), np.diff(self.cand.start))
+        ce = self.cand.elem.astype(np.int64)
+        gap, _, _ = contacts.element_gaps(self.x, self.y, self.r, ci, ce, self.corners)
+        ratio = -gap / self.r[ci]
+        k = int(np.argmax(ratio))
+        return float(max(ratio[k], 0.0)), int(self.gid[ci[k]]), int(ce[k])
+
     def remove(self, mask: np.ndarray) -> float:
         """Take the discs in ``mask`` out of the analysis (held, role -1, no velocity); return
         their kinetic energy, J, which the energy budget books as dissipated."""
