@@ -1,0 +1,78 @@
+"""The FastAPI application: :func:`create_app` builds it from :class:`Settings`.
+
+The lifespan opens the job table, starts the executor (the local worker pool unless one is
+given) and the scheduler, and stops them in reverse order. ``uvicorn --factory
+tsunami2d_service.app:app_from_env`` serves an app configured from ``TSUNAMI2D_*`` variables.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from concurrent.futures import Executor
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from . import __version__, problems
+from .deps import Services
+from .jobs.executor import LocalExecutor
+from .jobs.scheduler import Scheduler
+from .jobs.store import JobStore
+from .routes import jobs, landing, processes, results
+from .settings import Settings
+
+log = logging.getLogger("tsunami2d_service")
+
+
+def create_app(settings: Settings | None = None, *, executor: Executor | None = None) -> FastAPI:
+    """The service app. ``executor`` replaces the local worker pool (tests pass a thread pool;
+    a later issue passes a Dask client); the app shuts it down when it stops."""
+    settings = settings if settings is not None else Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.jobs_dir.mkdir(parents=True, exist_ok=True)
+        store = JobStore(settings.db_path)
+        ex = executor
+        if ex is None:
+            ex = LocalExecutor(
+                settings.workers, threads=settings.threads_per_worker, warm_up=settings.warm_up
+            )
+        scheduler = Scheduler(settings, store, ex)
+        scheduler.start()
+        app.state.services = Services(settings, store, scheduler, ex)
+        log.info(
+            "tsunami2d service: data in %s, %d worker(s) x %d numba thread(s)",
+            settings.data_dir,
+            settings.workers,
+            settings.threads_per_worker,
+        )
+        try:
+            yield
+        finally:
+            app.state.services = None
+            scheduler.stop()
+            store.close()
+
+    app = FastAPI(
+        title="Tsunami2D job service",
+        version=__version__,
+        description="OGC API - Processes 1.0 (Part 1: Core) with one process, `tsunami2d`. "
+        "See docs/service.md.",
+        lifespan=lifespan,
+        docs_url="/docs",
+        openapi_url="/openapi.json",
+    )
+    app.state.settings = settings
+    app.state.key_owners = settings.key_owners()
+    app.state.services = None
+    problems.install(app)
+    for module in (landing, processes, jobs, results):
+        app.include_router(module.router)
+    return app
+
+
+def app_from_env() -> FastAPI:
+    """Factory for ``uvicorn --factory``: settings from the environment."""
+    return create_app(Settings())

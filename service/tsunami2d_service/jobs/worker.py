@@ -1,0 +1,275 @@
+"""What a worker runs: one job's analysis, from its canonical scene to its result directory.
+
+:func:`run_task` takes a picklable :class:`Task` and returns a picklable :class:`Outcome`; it
+needs only the engine, the job's directory and a :class:`Channel` to the job table, so any
+``Executor`` (the local process pool, a thread pool in tests, Dask later) can run it.
+
+* Progress (the engine's ``Progress.fraction``, 0-100 %, with a message giving the phase,
+  simulated time and ETA) is written to the job's row at most every
+  ``progress_interval`` seconds.
+* Cancellation: the engine's ``should_stop`` reads the job's row (at most every
+  ``cancel_poll_interval`` s); once the row is no longer ``running`` with this attempt (the
+  job was dismissed, or restarted elsewhere) the run stops. The engine polls ``should_stop``
+  only in its dynamic phase, so during the gravity turn-on the progress callback raises
+  :class:`Stopped` instead, which the engine turns into a closed, incomplete result.
+* A worker whose parent (the service) died stops too, so an orphan never computes for nobody.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..outputs import RESULT_FILE, write_outputs
+from .store import JobStore
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One attempt of one job, as sent to a worker."""
+
+    job_id: str
+    attempt: int
+    scene: str  # canonical scene JSON (the scene's own units)
+    job_dir: str
+    db_path: str
+    progress_interval: float = 0.5
+    cancel_poll_interval: float = 0.25
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How an attempt ended: ``successful``, ``failed`` or ``dismissed`` (stopped)."""
+
+    status: str
+    message: str
+    error: dict[str, Any] | None = None
+    outputs: list[str] | None = None
+    summary: dict[str, Any] | None = field(default=None, compare=False)
+
+
+class Stopped(Exception):
+    """Raised from the progress callback to stop a run the engine does not poll."""
+
+
+class Channel:
+    """Progress and cancel flag of one attempt, through the job table."""
+
+    def __init__(self, db_path: str, job_id: str, attempt: int) -> None:
+        self.store = JobStore(db_path)
+        self.job_id = job_id
+        self.attempt = attempt
+
+    def report(self, progress: float, message: str) -> bool:
+        """Write progress; False when the attempt must stop."""
+        return self.store.report(self.job_id, self.attempt, progress, message)
+
+    def running(self) -> bool:
+        return self.store.still_running(self.job_id, self.attempt)
+
+    def close(self) -> None:
+        self.store.close()
+
+
+def _duration(seconds: float) -> str:
+    seconds = max(0.0, seconds)
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _Monitor:
+    """The engine's progress and should_stop callbacks for one attempt."""
+
+    def __init__(self, task: Task, channel: Channel) -> None:
+        self.task = task
+        self.channel = channel
+        self.stop = False
+        self.last_write = -math.inf
+        self.last_check = time.monotonic()
+        self.ppid = os.getppid()
+        self.phase = ""
+        self.phase_wall = 0.0
+        self.phase_fraction = 0.0
+
+    def _orphaned(self) -> bool:
+        return os.getppid() != self.ppid
+
+    def message(self, p: Any) -> str:
+        if p.phase != self.phase:
+            self.phase, self.phase_wall, self.phase_fraction = p.phase, p.wall, p.fraction
+        rate = (p.fraction - self.phase_fraction) / max(p.wall - self.phase_wall, 1e-9)
+        eta = (1.0 - p.fraction) / rate if rate > 0 else math.inf
+        eta_text = _duration(eta) if math.isfinite(eta) else "being estimated"
+        prefix = f"attempt {self.task.attempt}: " if self.task.attempt > 1 else ""
+        if p.phase == "turn-on":
+            return (
+                f"{prefix}turn-on (gravity to equilibrium): t = {p.time:.3g} s of at most "
+                f"{p.end_time:g} s simulated, step {p.steps}; ETA at most {eta_text}"
+            )
+        return (
+            f"{prefix}dynamic analysis: t = {p.time:.3g} s of {p.end_time:g} s simulated, "
+            f"step {p.steps}; ETA {eta_text}"
+        )
+
+    def progress(self, p: Any) -> None:
+        now = time.monotonic()
+        msg = self.message(p)
+        if now - self.last_write >= self.task.progress_interval or p.fraction >= 1.0:
+            self.last_write = now
+            if not self.channel.report(100.0 * p.fraction, msg):
+                self.stop = True
+        if p.phase == "turn-on" and (self.stop or self._orphaned()):
+            raise Stopped("dismissed during turn-on")
+
+    def should_stop(self) -> bool:
+        if self.stop or self._orphaned():
+            return True
+        now = time.monotonic()
+        if now - self.last_check >= self.task.cancel_poll_interval:
+            self.last_check = now
+            if not self.channel.running():
+                self.stop = True
+        return self.stop
+
+
+def run_task(task: Task) -> Outcome:
+    """Run one attempt of a job; never raises for a failed run (the Outcome says so)."""
+    from tsunami2d import simulate
+    from tsunami2d.errors import NumericalInstability
+
+    job_dir = Path(task.job_dir)
+    shutil.rmtree(job_dir, ignore_errors=True)  # what an interrupted attempt left
+    job_dir.mkdir(parents=True)
+    channel = Channel(task.db_path, task.job_id, task.attempt)
+    monitor = _Monitor(task, channel)
+    try:
+        if not channel.report(0.0, "setting up the model"):
+            return Outcome("dismissed", "dismissed before the run started")
+        try:
+            summary = simulate(
+                task.scene,
+                job_dir / RESULT_FILE,
+                progress=monitor.progress,
+                should_stop=monitor.should_stop,
+            )
+        except Stopped:
+            return Outcome("dismissed", "stopped on request during turn-on")
+        except NumericalInstability as exc:
+            kind = type(exc).__name__
+            title = "Turn-on failed" if kind == "TurnOnFailed" else "Numerical instability"
+            return Outcome(
+                "failed",
+                f"{title.lower()}: {exc}",
+                {"title": title, "detail": str(exc), "diagnosis": exc.report, "kind": kind},
+            )
+        except Exception as exc:
+            log.exception("job %s attempt %d failed", task.job_id, task.attempt)
+            return Outcome(
+                "failed",
+                f"the run failed: {type(exc).__name__}: {exc}",
+                {"title": "Run failed", "detail": f"{type(exc).__name__}: {exc}"},
+            )
+        if summary.status == "cancelled":
+            return Outcome("dismissed", "stopped on request")
+        info = summary.as_dict()
+        try:
+            outputs = write_outputs(job_dir, info)
+        except Exception as exc:
+            log.exception("job %s: writing the result summaries failed", task.job_id)
+            return Outcome(
+                "failed",
+                f"the run finished but its results could not be summarised: {exc!r}",
+                {"title": "Result summaries failed", "detail": repr(exc)},
+            )
+        msg = (
+            f"finished: {summary.n_discs} discs, {summary.turn_on_steps} turn-on + "
+            f"{summary.steps} dynamic steps in {summary.wall_time:.1f} s"
+        )
+        if summary.warnings:
+            msg += "; warnings: " + "; ".join(summary.warnings)
+        return Outcome("successful", msg, None, outputs, info)
+    finally:
+        channel.close()
+
+
+# -- warm-up ------------------------------------------------------------------------------------
+
+_WARM_SCENE: dict[str, Any] = {
+    "name": "warm-up",
+    "materials": {
+        "water": {"density": 1000.0, "normal_stiffness": 2e6},
+        "grit": {"density": 2000.0, "normal_stiffness": 2e6, "friction_angle": 30.0},
+        "wall": {"density": 2600.0, "normal_stiffness": 2e6, "friction_angle": 20.0},
+    },
+    "bodies": [
+        {
+            "name": "water",
+            "material": "water",
+            "role": "water",
+            "fill": {"polygon": [[0, 0], [0.1, 0], [0.1, 0.06], [0, 0.06]], "radius": 0.01},
+        },
+        {
+            "name": "block",
+            "material": "grit",
+            "role": "rock",
+            "hold_during_turn_on": True,
+            "discs": [[0.2, 0.05, 0.01], [0.22, 0.05, 0.01]],
+        },
+    ],
+    "elements": [
+        {
+            "name": "floor",
+            "material": "wall",
+            "corners": [[-0.05, -0.05], [0.35, -0.05], [0.35, 0], [-0.05, 0]],
+        },
+        {
+            "name": "left",
+            "material": "wall",
+            "corners": [[-0.05, 0], [0, 0], [0, 0.3], [-0.05, 0.3]],
+        },
+        {
+            "name": "right",
+            "material": "wall",
+            "corners": [[0.3, 0], [0.35, 0], [0.35, 0.3], [0.3, 0.3]],
+        },
+    ],
+    "damping": {"local": {"normal": 0.05, "shear": 0.05}, "global": 0.1},
+    "run": {"duration": 0.01, "time_step": 1e-4, "turn_on": {"max_time": 0.02}},
+    "disturbances": [{"kind": "release", "bodies": ["block"], "time": 0.0}],
+    "outputs": {
+        "sample_interval": 0.005,
+        "runup": [{"name": "right", "elements": ["floor", "right"]}],
+        "gauges": {"x": [0.05]},
+        "walls": [{"element": "right"}],
+        "energy": True,
+    },
+}
+
+
+def warm_up() -> float:
+    """Run two tiny scenes (frictionless and frictional) so that every kernel is compiled (or
+    loaded from the cache) before the first job; returns the seconds it took."""
+    import copy
+
+    from tsunami2d import simulate
+
+    t0 = time.perf_counter()
+    frictional = copy.deepcopy(_WARM_SCENE)
+    frictionless = copy.deepcopy(_WARM_SCENE)
+    for m in frictionless["materials"].values():
+        m["friction_angle"] = 0.0
+    frictionless["damping"] = {"local": {"normal": 0.0, "shear": 0.0}, "global": 0.0}
+    for scene in (frictionless, frictional):
+        simulate(scene, None)
+    return time.perf_counter() - t0

@@ -1,0 +1,349 @@
+"""A job's result directory: the engine's HDF5 file plus small JSON summaries of it.
+
+Layout of ``<data_dir>/jobs/<job id>/`` (the job id is a UUID made by the service; nothing a
+client sends ever becomes part of a path)::
+
+    result.h5                 the engine's file (written as result.h5.partial, renamed on close)
+    summary.json              the engine's run summary (status, discs, steps, wall time ...)
+    runup.json                per shore: maxima and the time series
+    wall-forces.json          per structure: peaks, times, impulse, moment, design check
+    wall-forces-series.json   per structure: the time series of fx, fy, normal, tangential, M
+    gauges.json               stations, maxima and the elevation time series
+    energy.json               the energy budget and its balance error
+    manifest.json             written last: the outputs present; its presence = complete
+
+Every JSON file is written to a temporary name and renamed (:func:`write_json_atomic`), so a
+reader sees either nothing or the whole file. All numbers are SI (per unit width where 2-D);
+NaN (nothing recorded) is written as ``null``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RESULT_FILE = "result.h5"
+MANIFEST = "manifest.json"
+#: Output id -> JSON file (the outputs of the process description).
+OUTPUT_FILES = {
+    "runup": "runup.json",
+    "wall-forces": "wall-forces.json",
+    "gauges": "gauges.json",
+    "energy": "energy.json",
+}
+SERIES_FILES = {"wall-forces": "wall-forces-series.json"}
+ALWAYS = ("plan", "hdf5")
+OUTPUT_IDS = ("runup", "wall-forces", "gauges", "energy", "plan", "hdf5")
+
+UNITS = {
+    "time": "s",
+    "length": "m",
+    "force": "N/m",
+    "moment": "N*m/m",
+    "impulse": "N*s/m",
+    "energy": "J",
+}
+
+
+def clean(value: Any) -> Any:
+    """JSON-ready copy: numpy to Python, NaN/inf to None."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return clean(value.tolist())
+    if isinstance(value, np.generic):
+        return clean(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` through a temporary file and an atomic rename."""
+    text = json.dumps(clean(data), allow_nan=False, separators=(",", ":"))
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_json(path: Path) -> Any:
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _peak(value: float, time: float) -> dict[str, float]:
+    return {"value": value, "time": time}
+
+
+def _runup(result: Any) -> dict[str, Any]:
+    shores = {}
+    for name, ru in result.runup.items():
+        shores[name] = {
+            "still_water_level": ru.still_water_level,
+            "shoreline_x": ru.shoreline_x,
+            "max_elevation": ru.max_elevation,
+            "time_of_max_elevation": ru.time_of_max_elevation,
+            "max_inundation": ru.max_inundation,
+            "time_of_max_inundation": ru.time_of_max_inundation,
+            "time": ru.time,
+            "elevation": ru.elevation,
+            "inundation": ru.inundation,
+        }
+    return {
+        "units": {
+            "time": "s",
+            "elevation": "m",
+            "inundation": "m",
+            "still_water_level": "m",
+            "shoreline_x": "m",
+        },
+        "shores": shores,
+    }
+
+
+def _design_check(w: Any) -> dict[str, Any]:
+    t = np.asarray(w.time, dtype=float)
+    fn = np.asarray(w.force_nt[:, 0], dtype=float)
+    peak, t_peak = w.peak_normal
+    out: dict[str, Any] = {
+        "governing_load": "normal force on the loaded face",
+        "peak_normal_force": peak,
+        "time_of_peak_normal_force": t_peak,
+        "moment_at_peak_normal_force": math.nan,
+        "peak_moment": w.peak_moment[0],
+        "impulse_normal": w.impulse_normal,
+        "loaded_duration": 0.0,
+        "mean_normal_force_while_loaded": math.nan,
+        "note": "loads per unit width; the scene gives no capacity to check them against",
+    }
+    if t.size and math.isfinite(peak) and peak > 0:
+        k = int(np.argmin(np.abs(t - t_peak)))
+        out["moment_at_peak_normal_force"] = float(w.moment[k])
+        loaded = np.abs(fn) > 0.05 * peak
+        dt = np.diff(t, prepend=t[0])
+        duration = float(np.sum(dt[loaded]))
+        out["loaded_duration"] = duration
+        if duration > 0:
+            out["mean_normal_force_while_loaded"] = float(np.sum((fn * dt)[loaded]) / duration)
+    return out
+
+
+def _walls(result: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    peaks, series = {}, {}
+    for name, w in result.walls.items():
+        peaks[name] = {
+            "peak_normal_force": _peak(*w.peak_normal),
+            "peak_horizontal_force": _peak(*w.peak_horizontal),
+            "peak_moment": _peak(*w.peak_moment),
+            "impulse_normal": w.impulse_normal,
+            "impulse_horizontal": w.impulse_horizontal,
+            "moment_point": w.moment_point,
+            "face_normal": w.face_normal,
+            "design_check": _design_check(w),
+        }
+        series[name] = {
+            "time": w.time,
+            "fx": w.force[:, 0],
+            "fy": w.force[:, 1],
+            "normal": w.force_nt[:, 0],
+            "tangential": w.force_nt[:, 1],
+            "moment": w.moment,
+        }
+    units = {
+        "force": "N/m",
+        "moment": "N*m/m",
+        "impulse": "N*s/m",
+        "time": "s",
+        "moment_point": "m",
+        "face_normal": "1",
+    }
+    return {"units": units, "structures": peaks}, {"units": units, "structures": series}
+
+
+def _gauges(result: Any) -> dict[str, Any] | None:
+    g = result.gauges
+    if g is None:
+        return None
+    elev = np.asarray(g.elevation, dtype=float)
+    maxima, times = [], []
+    for k in range(elev.shape[1] if elev.ndim == 2 else 0):
+        col = elev[:, k]
+        ok = np.isfinite(col)
+        if ok.any():
+            i = int(np.argmax(np.where(ok, col, -np.inf)))
+            maxima.append(float(col[i]))
+            times.append(float(g.time[i]))
+        else:
+            maxima.append(math.nan)
+            times.append(math.nan)
+    return {
+        "units": {"x": "m", "elevation": "m", "time": "s"},
+        "x": g.x,
+        "max_elevation": maxima,
+        "time_of_max_elevation": times,
+        "time": g.time,
+        "elevation": elev,
+    }
+
+
+def _energy(result: Any) -> dict[str, Any] | None:
+    e = result.energy
+    if e is None:
+        return None
+    bal = np.asarray(e.balance_error, dtype=float)
+    scale = abs(float(e.potential[0])) if len(e.potential) else math.nan
+    return {
+        "units": {"energy": "J", "time": "s"},
+        "time": e.time,
+        "kinetic": e.kinetic,
+        "potential": e.potential,
+        "elastic": e.elastic,
+        "dissipated": e.dissipated,
+        "input": e.input,
+        "balance_error": bal,
+        "max_balance_error_fraction": float(np.max(np.abs(bal)) / scale)
+        if bal.size and scale > 0
+        else math.nan,
+    }
+
+
+def write_outputs(job_dir: Path, engine_summary: dict[str, Any] | None = None) -> list[str]:
+    """Read ``job_dir/result.h5`` and write the JSON summaries and, last, the manifest.
+    Returns the ids of the outputs present."""
+    from tsunami2d.results import open_result
+
+    result = open_result(job_dir / RESULT_FILE, load_frames=False)
+    outputs: list[str] = []
+    summary = dict(result.summary)
+    summary.update(
+        {
+            "status": result.status,
+            "diagnosis": result.diagnosis,
+            "engine_version": result.engine_version,
+            "units_of_scene": result.units,
+        }
+    )
+    if engine_summary:
+        summary.setdefault("wall_time", engine_summary.get("wall_time"))
+    write_json_atomic(job_dir / "summary.json", summary)
+    if result.runup:
+        write_json_atomic(job_dir / OUTPUT_FILES["runup"], _runup(result))
+        outputs.append("runup")
+    if result.walls:
+        peaks, series = _walls(result)
+        write_json_atomic(job_dir / SERIES_FILES["wall-forces"], series)
+        write_json_atomic(job_dir / OUTPUT_FILES["wall-forces"], peaks)
+        outputs.append("wall-forces")
+    gauges = _gauges(result)
+    if gauges is not None:
+        write_json_atomic(job_dir / OUTPUT_FILES["gauges"], gauges)
+        outputs.append("gauges")
+    energy = _energy(result)
+    if energy is not None:
+        write_json_atomic(job_dir / OUTPUT_FILES["energy"], energy)
+        outputs.append("energy")
+    outputs.extend(ALWAYS)
+    write_json_atomic(
+        job_dir / MANIFEST,
+        {"outputs": outputs, "engine_version": result.engine_version, "status": result.status},
+    )
+    return outputs
+
+
+def complete_outputs(job_dir: Path) -> list[str] | None:
+    """The outputs of a complete result directory (its manifest), else None."""
+    try:
+        manifest = read_json(job_dir / MANIFEST)
+    except (OSError, ValueError):
+        return None
+    if not (job_dir / RESULT_FILE).is_file():
+        return None
+    outputs = manifest.get("outputs")
+    return [str(o) for o in outputs] if isinstance(outputs, list) else None
+
+
+def link_results(source: Path, target: Path) -> None:
+    """Give ``target`` the complete results of ``source`` (hard links, copies where links are
+    impossible); the manifest goes last so that ``target`` is complete only when all is there."""
+    tmp = target.with_name(f".{target.name}.reuse")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    names = sorted(p.name for p in source.iterdir() if p.is_file() and not p.name.startswith("."))
+    for name in [n for n in names if n != MANIFEST] + [MANIFEST]:
+        if not (source / name).exists():
+            continue
+        try:
+            os.link(source / name, tmp / name)
+        except OSError:
+            shutil.copy2(source / name, tmp / name)
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(tmp, target)
+
+
+def remove_results(job_dir: Path) -> None:
+    shutil.rmtree(job_dir, ignore_errors=True)
+
+
+def runup_csv(data: dict[str, Any]) -> str:
+    """Run-up as CSV, one row per shore and sample: shore, time_s, elevation_m, inundation_m."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["shore", "time_s", "elevation_m", "inundation_m"])
+    for shore, s in data["shores"].items():
+        for t, e, i in zip(s["time"], s["elevation"], s["inundation"], strict=False):
+            w.writerow([shore, _num(t), _num(e), _num(i)])
+    return buf.getvalue()
+
+
+def gauges_csv(data: dict[str, Any]) -> str:
+    """Gauges as CSV: time_s, then one column per station (elevation in m, empty where dry)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["time_s", *(f"x={_num(x)}m" for x in data["x"])])
+    for t, row in zip(data["time"], data["elevation"], strict=False):
+        w.writerow([_num(t), *(_num(v) for v in row)])
+    return buf.getvalue()
+
+
+def wall_forces_csv(series: dict[str, Any]) -> str:
+    """Wall-force series as CSV: structure, time_s, fx, fy, normal, tangential (N/m), moment."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(
+        [
+            "structure",
+            "time_s",
+            "fx_N_per_m",
+            "fy_N_per_m",
+            "normal_N_per_m",
+            "tangential_N_per_m",
+            "moment_Nm_per_m",
+        ]
+    )
+    for name, s in series["structures"].items():
+        cols = [s[k] for k in ("time", "fx", "fy", "normal", "tangential", "moment")]
+        for row in zip(*cols, strict=False):
+            w.writerow([name, *(_num(v) for v in row)])
+    return buf.getvalue()
+
+
+def _num(v: Any) -> str:
+    return "" if v is None else repr(float(v))

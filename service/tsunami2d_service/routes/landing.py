@@ -1,0 +1,96 @@
+"""GET / (landing), GET /conformance, GET /health."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
+
+from .. import __version__
+from ..deps import OwnerDep, ServicesDep
+from ..views import JSON, OGC_REL, link
+
+router = APIRouter()
+
+CONFORMANCE = [
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/core",
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/ogc-process-description",
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/json",
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/oas30",
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/job-list",
+    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/dismiss",
+]
+
+
+@router.get("/", tags=["Capabilities"], summary="Landing page (open)")
+def landing(request: Request) -> dict[str, Any]:
+    return {
+        "title": "Tsunami2D job service",
+        "description": "Discrete-element simulations of impulse tsunamis (OGC API - Processes "
+        "1.0): submit a scene to the process 'tsunami2d', follow its job, fetch run-up, wall "
+        "forces, gauges, energy, the plan and the HDF5 result.",
+        "links": [
+            link(request, "/", "self", "this document"),
+            link(
+                request,
+                "/openapi.json",
+                "service-desc",
+                "the API definition",
+                "application/vnd.oai.openapi+json;version=3.0",
+            ),
+            link(request, "/docs", "service-doc", "the API documentation", "text/html"),
+            link(request, "/conformance", OGC_REL + "conformance", "conformance classes"),
+            link(request, "/processes", OGC_REL + "processes", "the processes"),
+            link(request, "/jobs", OGC_REL + "job-list", "your jobs"),
+            link(request, "/health", "status", "health of the service"),
+        ],
+    }
+
+
+@router.get("/conformance", tags=["Capabilities"], summary="Conformance classes")
+def conformance(_owner: OwnerDep) -> dict[str, Any]:
+    return {"conformsTo": CONFORMANCE}
+
+
+@router.get(
+    "/health",
+    tags=["Capabilities"],
+    summary="Health (open)",
+    responses={503: {"description": "workers not (all) alive"}},
+)
+def health(services: ServicesDep) -> JSONResponse:
+    s = services
+    counts = s.store.counts()
+    info = getattr(s.executor, "health", None)
+    workers: dict[str, Any] = (
+        dict(info())
+        if callable(info)
+        else {"configured": s.scheduler.capacity, "alive": s.scheduler.capacity}
+    )
+    workers["active_jobs"] = s.scheduler.active()
+    alive = int(workers.get("alive", 0))
+    configured = int(workers.get("configured", s.settings.workers))
+    status = (
+        "ok" if alive >= configured else ("starting" if workers.get("starting") else "degraded")
+    )
+    import tsunami2d
+
+    body = {
+        "status": status,
+        "service_version": __version__,
+        "engine_version": tsunami2d.__version__,
+        "workers": {k: v for k, v in workers.items() if k != "processes"},
+        "worker_processes": workers.get("processes", []),
+        "queue": {"length": counts["accepted"], "running": counts["running"]},
+        "jobs": counts,
+        "numba": {
+            "threads_per_worker": workers.get("numba_threads", s.settings.threads_per_worker),
+            "threading_layer": workers.get("threading_layer"),
+        },
+        "database": {"journal_mode": s.store.journal_mode()},
+        "recovered_at_start": s.scheduler.recovered,
+        "uptime_seconds": round(time.time() - s.scheduler.started_at, 1),
+    }
+    return JSONResponse(body, status_code=200 if status == "ok" else 503, media_type=JSON)

@@ -1,0 +1,123 @@
+"""Service settings, read from ``TSUNAMI2D_*`` environment variables (pydantic-settings).
+
+Every field can be set as ``TSUNAMI2D_<FIELD>`` (e.g. ``TSUNAMI2D_DATA_DIR``,
+``TSUNAMI2D_WORKERS``, ``TSUNAMI2D_API_KEYS="key1,key2"``) or passed to :class:`Settings`
+directly; ``tsunami2d serve`` options override both.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+
+def cpu_count() -> int:
+    """Cores this process may use (the affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Settings(BaseSettings):
+    """Configuration of one service instance."""
+
+    model_config = SettingsConfigDict(env_prefix="TSUNAMI2D_", extra="ignore")
+
+    data_dir: Path = Field(
+        Path("tsunami2d-data"),
+        description="Holds jobs.sqlite (the queue) and jobs/<job id>/ (one directory per job).",
+    )
+    workers: int = Field(1, ge=1, le=64, description="Worker processes running simulations.")
+    numba_threads: int | None = Field(
+        None, ge=1, description="Numba threads per worker (default: cores // workers, >= 1)."
+    )
+    max_discs: int = Field(200_000, ge=1, description="Largest scene accepted, in discs.")
+    max_steps: int = Field(
+        20_000_000, ge=1, description="Most time steps (turn-on + dynamic) a scene may need."
+    )
+    max_simulated_time: float = Field(
+        600.0, gt=0, description="Longest run.duration accepted, simulated seconds."
+    )
+    max_request_bytes: int = Field(
+        16 * 1024 * 1024, ge=1024, description="Largest request body accepted, bytes."
+    )
+    max_queued_jobs_per_client: int = Field(
+        20, ge=1, description="Unfinished (accepted + running) jobs one client may have."
+    )
+    api_keys: Annotated[list[SecretStr], NoDecode] = Field(
+        default_factory=list,
+        description="Bearer keys (comma-separated in the environment). Empty: no auth.",
+    )
+    progress_interval: float = Field(
+        0.5, gt=0, description="Seconds between progress writes of a running job."
+    )
+    cancel_poll_interval: float = Field(
+        0.25, gt=0, description="Seconds between a worker's looks at its job's cancel flag."
+    )
+    cancel_grace: float = Field(
+        15.0,
+        gt=0,
+        description="Seconds a dismissed job may take to stop before its worker is "
+        "killed (and replaced).",
+    )
+    reuse_results: bool = Field(
+        True,
+        description="An identical scene (same canonical JSON and engine version) reuses "
+        "an earlier successful result instead of running again.",
+    )
+    restart_policy: Literal["rerun", "fail"] = Field(
+        "rerun", description="Jobs found running at start-up: queue them again or fail them."
+    )
+    max_attempts: int = Field(
+        2, ge=1, description="Runs a job may start (restarts included) before it is failed."
+    )
+    warm_up: bool = Field(
+        True, description="Each worker runs two tiny scenes before taking jobs (JIT cache)."
+    )
+    poll_interval: float = Field(
+        1.0, gt=0, description="Seconds between the scheduler's looks at the queue when idle."
+    )
+
+    @field_validator("api_keys", mode="before")
+    @classmethod
+    def _split_keys(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [k.strip() for k in value.split(",") if k.strip()]
+        return value
+
+    @property
+    def threads_per_worker(self) -> int:
+        """Numba threads each worker uses: the setting, else cores // workers (at least 1)."""
+        if self.numba_threads is not None:
+            return self.numba_threads
+        return max(1, cpu_count() // self.workers)
+
+    @property
+    def db_path(self) -> Path:
+        return self.data_dir / "jobs.sqlite"
+
+    @property
+    def jobs_dir(self) -> Path:
+        return self.data_dir / "jobs"
+
+    @property
+    def auth_enabled(self) -> bool:
+        return bool(self.api_keys)
+
+    def key_owners(self) -> dict[str, str]:
+        """API key -> owner id (a hash: keys themselves are never stored)."""
+        return {k.get_secret_value(): owner_id(k.get_secret_value()) for k in self.api_keys}
+
+
+ANONYMOUS = "anonymous"
+
+
+def owner_id(key: str) -> str:
+    """The stable, non-secret id of the client holding ``key``."""
+    return "key-" + hashlib.sha256(key.encode()).hexdigest()[:16]

@@ -1,0 +1,194 @@
+"""POST /processes/tsunami2d/execution, behind the route: parse, idempotency, admission,
+reuse of an identical result, insertion into the queue."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import uuid
+from dataclasses import dataclass
+from typing import Any
+
+from .deps import Services
+from .jobs.store import IdempotencyConflict, Job, QueueFull
+from .outputs import complete_outputs, link_results, remove_results
+from .problems import (
+    IDEMPOTENCY_CONFLICT,
+    INVALID_REQUEST,
+    TOO_MANY_JOBS,
+    Problem,
+)
+from .scenes import admit
+from .views import PROCESS_ID
+
+MAX_KEY_LENGTH = 255
+
+
+@dataclass(frozen=True)
+class Submitted:
+    job: Job
+    created: bool  # False: an earlier job was returned (same Idempotency-Key and body)
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not valid JSON")
+
+
+def parse_body(body: bytes) -> dict[str, Any]:
+    """The execute request as a dict (400 if it is not a JSON object)."""
+    try:
+        data = json.loads(body, parse_constant=_reject_constant)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise Problem(
+            400, "Bad request", f"the body is not valid JSON: {exc}", type=INVALID_REQUEST
+        ) from None
+    if not isinstance(data, dict):
+        raise Problem(
+            400,
+            "Bad request",
+            'the body must be a JSON object {"inputs": {"scene": {...}}}',
+            type=INVALID_REQUEST,
+        )
+    return data
+
+
+def scene_of(data: dict[str, Any]) -> Any:
+    """The scene input of an execute request (inline value; references are refused)."""
+    inputs = data.get("inputs")
+
+    def bad(msg: str, loc: list[str]) -> Problem:
+        return Problem(
+            422,
+            "Invalid request",
+            msg,
+            type=INVALID_REQUEST,
+            errors=[{"loc": loc, "msg": msg, "type": "value_error"}],
+        )
+
+    if not isinstance(inputs, dict):
+        raise bad('the request needs "inputs": {"scene": {...}}', ["inputs"])
+    unknown = sorted(set(inputs) - {"scene"})
+    if unknown:
+        raise bad(
+            f"unknown inputs {unknown}; the process takes one input, 'scene'",
+            ["inputs", unknown[0]],
+        )
+    if "scene" not in inputs:
+        raise bad("the input 'scene' is missing", ["inputs", "scene"])
+    scene = inputs["scene"]
+    if isinstance(scene, dict) and "href" in scene and "materials" not in scene:
+        raise bad(
+            "scenes given by reference (href) are not supported; send the scene inline",
+            ["inputs", "scene", "href"],
+        )
+    if (
+        isinstance(scene, dict)
+        and set(scene) <= {"value", "mediaType", "encoding", "schema"}
+        and "value" in scene
+    ):
+        scene = scene["value"]  # a qualified input value
+    return scene
+
+
+def request_hash(data: dict[str, Any]) -> str:
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _check_key(key: str) -> None:
+    if not 1 <= len(key) <= MAX_KEY_LENGTH or not key.isprintable():
+        raise Problem(
+            400,
+            "Bad request",
+            f"Idempotency-Key must be 1 to {MAX_KEY_LENGTH} printable characters",
+            type=INVALID_REQUEST,
+        )
+
+
+def _replay(existing: Job, rhash: str) -> Submitted:
+    if existing.request_hash != rhash:
+        raise Problem(
+            409,
+            "Idempotency-Key already used",
+            "this Idempotency-Key was used with a different request body "
+            f"(job {existing.id}); use a new key for a new request",
+            type=IDEMPOTENCY_CONFLICT,
+            jobID=existing.id,
+        )
+    return Submitted(existing, created=False)
+
+
+def submit(services: Services, owner: str, body: bytes, idempotency_key: str | None) -> Submitted:
+    """Create (or find, for a repeated Idempotency-Key) the job of one execute request."""
+    settings, store = services.settings, services.store
+    data = parse_body(body)
+    rhash = request_hash(data)
+    if idempotency_key is not None:
+        _check_key(idempotency_key)
+        existing = store.by_idempotency_key(owner, idempotency_key)
+        if existing is not None:
+            return _replay(existing, rhash)
+    admitted = admit(scene_of(data), settings)
+    job_id = str(uuid.uuid4())
+    common: dict[str, Any] = {
+        "job_id": job_id,
+        "owner": owner,
+        "process_id": PROCESS_ID,
+        "scene": admitted.canonical,
+        "scene_hash": admitted.scene_hash,
+        "engine_version": admitted.engine_version,
+        "idempotency_key": idempotency_key,
+        "request_hash": rhash,
+        "estimate": admitted.estimate,
+    }
+    try:
+        job = _reuse(services, admitted.scene_hash, common) if settings.reuse_results else None
+        if job is None:
+            job = store.insert(**common, max_unfinished=settings.max_queued_jobs_per_client)
+    except IdempotencyConflict as exc:  # a concurrent request with the same key won the race
+        return _replay(exc.existing, rhash)
+    except QueueFull as exc:
+        raise Problem(
+            429,
+            "Too many unfinished jobs",
+            f"you have {exc.count} unfinished jobs (accepted or running); this service "
+            f"allows {settings.max_queued_jobs_per_client} per client "
+            "(TSUNAMI2D_MAX_QUEUED_JOBS_PER_CLIENT); wait for some to finish or dismiss them",
+            type=TOO_MANY_JOBS,
+            headers={"Retry-After": "30"},
+        ) from None
+    services.scheduler.wake()
+    return Submitted(job, created=True)
+
+
+def _reuse(services: Services, scene_hash: str, common: dict[str, Any]) -> Job | None:
+    """A new successful job sharing the files of an identical finished one, or None."""
+    store, scheduler = services.store, services.scheduler
+    previous = store.reusable(scene_hash)
+    if previous is None:
+        return None
+    source = scheduler.job_dir(previous.id)
+    outputs = complete_outputs(source)
+    if outputs is None:
+        return None
+    target = scheduler.job_dir(common["job_id"])
+    try:
+        link_results(source, target)
+    except OSError:
+        remove_results(target)
+        return None
+    try:
+        return store.insert(
+            **common,
+            status="successful",
+            progress=100.0,
+            message=(
+                "successful: result reused from an identical scene run earlier (same "
+                f"canonical scene JSON and engine {common['engine_version']}); not recomputed"
+            ),
+            reused_from=previous.id,
+            outputs=outputs,
+        )
+    except BaseException:
+        remove_results(target)
+        raise
