@@ -7,6 +7,7 @@ Public API (everything else is private)::
     load_scene(path) -> Scene          read and validate a scene JSON file
     parse_scene(dict | str) -> Scene   validate a scene given in memory
     plan(scene) -> Plan                which physics terms and recorders the scene switches on
+    estimate(scene) -> Estimate        zones, time step, steps and cost, before a run
     simulate(scene, out=path, progress=cb, should_stop=cb) -> RunSummary
     open_result(path) -> Result        read a result file back into numpy arrays
 
@@ -24,6 +25,7 @@ __all__ = [
     "NumericalInstability",
     "Scene",
     "__version__",
+    "estimate",
     "load_scene",
     "open_result",
     "parse_scene",
@@ -35,7 +37,7 @@ if TYPE_CHECKING:
     from .errors import NumericalInstability
     from .physics_plan import Plan
     from .results import Result
-    from .run import RunSummary
+    from .run import Estimate, RunSummary
     from .scene import Scene
 
 
@@ -61,6 +63,15 @@ def plan(scene: Any) -> Plan:
     if isinstance(scene, str) and scene.endswith(".json"):
         scene = load_scene(scene)
     return make_plan(_parse(scene))
+
+
+def estimate(scene: Any) -> Estimate:
+    """Zones, time step, steps and a wall-time figure of a scene, without running it."""
+    from .run import estimate as _estimate
+
+    if isinstance(scene, str) and scene.endswith(".json"):
+        scene = load_scene(scene)
+    return _estimate(scene)
 
 
 def simulate(scene: Any, out: Any = None, **kwargs: Any) -> RunSummary:

@@ -1,4 +1,5 @@
-"""Command line: ``tsunami2d run | plan | plot``.
+"""Command line: ``tsunami2d run | plan | estimate | plot`` (and subcommands of other installed
+packages, e.g. the service's ``serve``).
 
 ``run`` shows a progress bar (simulated time, steps/s, ETA) and closes with a summary in the
 scene's own units; ``plan`` lists each physics term on or off with its reason; ``plot`` writes
@@ -30,6 +31,24 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     print(plan(load_scene(args.scene)))
     return 0
+
+
+def _cmd_estimate(args: argparse.Namespace) -> int:
+    from . import estimate
+
+    e = estimate(args.scene)
+    print(f"zones             {e.n_discs} discs, {e.n_elements} elements")
+    print(f"time step         {e.dt:.4g} s (critical {e.dt_critical:.4g} s)")
+    print(f"steps             {e.dynamic_steps} dynamic + at most {e.max_turn_on_steps} turn-on")
+    print(f"particle-steps    {e.particle_steps:,} at most")
+    print(f"wall time         ~{e.wall_time:.3g} s at {_nominal():.3g} particle-steps/s")
+    return 0
+
+
+def _nominal() -> float:
+    from .run import NOMINAL_RATE
+
+    return NOMINAL_RATE
 
 
 def _summary_lines(summary: Any, units: str) -> list[str]:
@@ -159,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("plan", help="list the physics terms a scene switches on")
     p.add_argument("scene")
     p.set_defaults(func=_cmd_plan)
+    p = sub.add_parser("estimate", help="zones, time step and cost of a scene, before a run")
+    p.add_argument("scene")
+    p.set_defaults(func=_cmd_estimate)
     p = sub.add_parser("plot", help="write PNG figures of a result")
     p.add_argument("result")
     p.add_argument("--out", help="directory (default: next to the result)")

@@ -166,6 +166,50 @@ def _watchdog(
         )
 
 
+def time_step(si: Scene, model: Model) -> tuple[float, float]:
+    """The time step of an SI scene and the critical one, s. ``auto``: the safety factor times
+    the critical step, shortened so that the sample interval is a whole number of steps
+    (samples then fall exactly on its multiples)."""
+    dtc, _what = critical_time_step(model)
+    rc = si.run
+    if rc.time_step != "auto":
+        return float(rc.time_step), dtc
+    interval = si.outputs.sample_interval
+    return interval / math.ceil(interval / (rc.safety_factor * dtc)), dtc
+
+
+@dataclass
+class Estimate:
+    """What a scene will cost, before it runs (SI)."""
+
+    n_discs: int
+    n_elements: int
+    dt: float
+    dt_critical: float
+    dynamic_steps: int
+    max_turn_on_steps: int
+    particle_steps: int  # upper bound: turn-on at its max_time
+    wall_time: float  # s, at NOMINAL_RATE particle-steps/s
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+#: Particle-steps per second assumed by :func:`estimate` (2-core machine, see benchmarks/).
+NOMINAL_RATE = 5e6
+
+
+def estimate(scene: Scene | dict[str, Any] | str) -> Estimate:
+    """Zones, time step and steps of a scene, and a wall-time figure, without running it."""
+    si = to_si(parse_scene(scene))
+    model = build_model(si)
+    dt, dtc = time_step(si, model)
+    dyn = int(math.ceil(si.run.duration / dt - 1e-9))
+    ton = 1 if si.run.turn_on.skip else int(math.ceil(si.run.turn_on.max_time / dt))
+    ps = model.n_discs * (dyn + ton)
+    return Estimate(model.n_discs, model.n_elements, dt, dtc, dyn, ton, ps, ps / NOMINAL_RATE)
+
+
 def simulate(
     scene: Scene | dict[str, Any] | str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
@@ -189,15 +233,8 @@ def simulate(
     si = to_si(user_scene)
     plan = make_plan(si)
     model = build_model(si)
-    dtc, _what = critical_time_step(model)
+    dt, dtc = time_step(si, model)
     rc = si.run
-    if rc.time_step == "auto":
-        # Shortened so that the sample interval is a whole number of steps: samples then fall
-        # exactly on multiples of it.
-        interval = si.outputs.sample_interval
-        dt = interval / math.ceil(interval / (rc.safety_factor * dtc))
-    else:
-        dt = float(rc.time_step)
     s = Stepper(model, plan, dt)
     domain = _domain(si, model)
     writer = None
@@ -232,15 +269,21 @@ def simulate(
         warm_up(plan)
         t_compile = time.perf_counter() - c0
         s.phase = _phase(si, model, plan, turn_on=True)
-        turn_on_steps, turn_on_time = 0, 0.0
+        turn_on_steps, turn_on_time, stopped = 0, 0.0, False
         if not rc.turn_on.skip:
-            turn_on_steps, turn_on_time = _turn_on(si, s, domain, progress, wall0, warnings)
+            turn_on_steps, turn_on_time, stopped = _turn_on(
+                si, s, domain, progress, should_stop, wall0, warnings
+            )
         else:
             s.advance(1, stop_before_drift=True)
             turn_on_steps = 1
         s.phase = _phase(si, model, plan, turn_on=False)
-        recs, frames = build_recorders(si, s, writer)
-        status = _dynamic(si, s, recs, frames, domain, progress, should_stop, wall0)
+        recs: dict[str, Any] = {}
+        if stopped:
+            status = "cancelled"  # during turn-on: nothing of the dynamic analysis to record
+        else:
+            recs, frames = build_recorders(si, s, writer)
+            status = _dynamic(si, s, recs, frames, domain, progress, should_stop, wall0)
     except NumericalInstability as exc:
         if writer is not None:
             writer.write_summary({"status": "incomplete", "diagnosis": exc.report})
@@ -281,19 +324,23 @@ def _turn_on(
     s: Stepper,
     domain: tuple[float, float, float, float],
     progress: Callable[[Progress], None] | None,
+    should_stop: Callable[[], bool] | None,
     wall0: float,
     warnings: list[str],
-) -> tuple[int, float]:
+) -> tuple[int, float, bool]:
+    """Gravity turn-on; returns (steps, simulated time, stopped by should_stop)."""
     to = si.run.turn_on
     free = s.free.astype(bool)
     if not free.any():
         s.advance(1, stop_before_drift=True)
-        return 1, s.dt
+        return 1, s.dt, False
     y0 = float((s.y - s.r).min())
     n_max = max(1, int(math.ceil(to.max_time / s.dt)))
     steps = 0
     ratio = math.inf
+    ratio0 = math.nan
     overlap = 0.0
+    fraction = 0.0
     while steps < n_max:
         k = min(TURN_ON_CHUNK, n_max - steps)
         s.advance(k, stop_before_drift=True)
@@ -306,18 +353,22 @@ def _turn_on(
         ratio = abs(ke) / max(pe, 1e-300)
         overlap = s.max_overlap()[0]
         if progress is not None:
+            # Progress moves with time and with the energy ratio's fall (on a log scale) from
+            # its first value to the target, whichever is further; it never goes back.
+            if not math.isfinite(ratio0) and ratio > 0:
+                ratio0 = ratio
+            settled = 0.0
+            if math.isfinite(ratio0) and ratio0 > to.energy_ratio and ratio > 0:
+                settled = math.log(ratio0 / ratio) / math.log(ratio0 / to.energy_ratio)
+            fraction = max(fraction, min(1.0, max(t / to.max_time, settled)))
             progress(
-                Progress(
-                    "turn-on",
-                    t,
-                    to.max_time,
-                    steps,
-                    time.perf_counter() - wall0,
-                    0.1 * min(1.0, t / to.max_time),
-                )
-            )
+                Progress("turn-on", t, to.max_time, steps, time.perf_counter() - wall0,
+                         0.1 * fraction)
+            )  # fmt: skip
+        if should_stop is not None and should_stop():
+            return steps, t, True
         if ratio < to.energy_ratio and overlap <= to.max_overlap and steps >= 2 * TURN_ON_CHUNK:
-            return steps, t
+            return steps, t, False
     if overlap > to.max_overlap:
         raise TurnOnFailed(
             f"turn-on did not settle in {to.max_time} s: overlaps still reach {overlap:.3g} of "
@@ -336,7 +387,7 @@ def _turn_on(
         f"turn-on reached max_time {to.max_time} s with KE/PE = {ratio:.3g} "
         f"(target {to.energy_ratio:g}); the model may not be fully at rest"
     )
-    return steps, steps * s.dt
+    return steps, steps * s.dt, False
 
 
 def _dynamic(

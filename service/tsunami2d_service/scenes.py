@@ -79,7 +79,8 @@ def _rough_disc_count(si: Any) -> int:
 def estimate(si: Any, settings: Settings) -> dict[str, Any]:
     """Disc count, time step and steps of an SI scene; raises :class:`Problem` (422) as soon
     as one exceeds the limits."""
-    from tsunami2d.model import build_model, critical_time_step
+    from tsunami2d.model import build_model
+    from tsunami2d.run import time_step
 
     rough = _rough_disc_count(si)
     if rough > 1.5 * settings.max_discs + 1000:
@@ -100,15 +101,8 @@ def estimate(si: Any, settings: Settings) -> dict[str, Any]:
             f"the scene has {n:,} discs; this service takes at most {settings.max_discs:,} "
             "(TSUNAMI2D_MAX_DISCS)",
         )
-    dtc, _ = critical_time_step(model)
+    dt, dtc = time_step(si, model)  # the engine's own choice of step
     rc = si.run
-    if rc.time_step == "auto":
-        # As the engine does: the largest step within the safety factor that divides the
-        # sample interval (conservative if the engine rounds otherwise).
-        interval = si.outputs.sample_interval
-        dt = interval / math.ceil(interval / (rc.safety_factor * dtc))
-    else:
-        dt = float(rc.time_step)
     if not (dt > 0 and math.isfinite(dt)):
         raise Problem(
             422,

@@ -326,3 +326,38 @@ def test_seed_case_full(tmp_path: pathlib.Path) -> None:
     r = tsunami2d.open_result(out, load_frames=False)
     assert r.status == "complete" and r.units == "US"
     assert r.runup["right_shore"].max_elevation > 0
+
+
+def test_should_stop_is_honoured_during_turn_on() -> None:
+    """A cancel arriving while gravity is being turned on ends the run there: no dynamic
+    step is taken (the seed case's turn-on needs ~1500 steps; it stops after the first
+    chunk)."""
+    summary = tsunami2d.simulate(seed_scene(60.0, 60.0), should_stop=lambda: True)
+    assert summary.status == "cancelled"
+    assert summary.steps == 0
+    assert 0 < summary.turn_on_steps <= 100
+
+
+def test_estimate_matches_the_run() -> None:
+    """estimate() gives the time step and step counts the run then uses (exactly: the same
+    function picks the step)."""
+    scene = seed_scene(2.0, 10.0)
+    est = tsunami2d.estimate(scene)
+    summary = tsunami2d.simulate(scene)
+    assert est.dt == summary.dt and est.dt_critical == summary.dt_critical
+    assert est.dynamic_steps == summary.steps
+    assert est.n_discs == summary.n_discs and est.n_elements == summary.n_elements
+    assert summary.turn_on_steps <= est.max_turn_on_steps
+    assert est.particle_steps >= summary.n_discs * (summary.steps + summary.turn_on_steps)
+
+
+def test_turn_on_progress_moves_forward() -> None:
+    """Progress never goes back and reaches the dynamic phase at 10 %."""
+    seen: list[Any] = []
+    tsunami2d.simulate(seed_scene(0.5, 60.0), progress=seen.append)
+    fractions = [p.fraction for p in seen]
+    assert fractions == sorted(fractions)
+    turn_on = [p.fraction for p in seen if p.phase == "turn-on"]
+    # The seed settles in a few percent of its 60 s max_time: progress follows the energy
+    # ratio, so the last turn-on report is close to 10 %, not 0.1 * t / max_time.
+    assert turn_on[-1] > 0.08
