@@ -25,6 +25,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+
 # fastmath without nnan/ninf: the watchdog's NaN checks must survive optimisation. Without
 # reassoc/contract too: with them, a kernel compiled inside the step loop and the same kernel
 # loaded from the cache rounded differently, and a chaotic assembly then diverged between a

@@ -21,7 +21,10 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from . import contacts
+from . import (
+    _jit,  # noqa: F401  (sets the kernel cache before any kernel is defined)
+    contacts,
+)
 from .contacts import FASTMATH
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
