@@ -1,20 +1,35 @@
 """Disturbances: what sets the calm, settled model in motion during the dynamic analysis.
 
-Contract: each scene disturbance becomes an object with two hooks the run loop calls —
-``event_steps(dt)``, the step indices at which it must act (the loop ends a chunk there), and
-``apply(stepper, step, dt)``, called at the instant of each of those steps, once its forces
-are evaluated: it takes effect from the next kick (a disturbance at t = 0 from the first).
-A disturbance acts only on what it names, and one the scene does not list is not built, so
-it costs nothing. This release: the release of held bodies (rockfall, subaerial or submarine
-landslide); tilts, fault offsets, motion histories, impacts and bursts plug in here.
+Contract: two kinds, each built only when the scene lists it (a disturbance that is absent
+costs nothing):
+- events (release of held bodies, impact, burst) — objects with ``event_steps(dt)``, the step
+  indices at which they act (the run loop ends a chunk there), and ``apply(stepper, step, dt)``,
+  called at that instant once its forces are evaluated: it takes effect from the next kick (a
+  disturbance at t = 0 from the first). Velocity impulses book the kinetic energy they add as
+  input work.
+- kinematics (tectonic tilt, fault offset, prescribed motion histories of elements; base
+  shaking) — compiled once into tables the step loop interpolates every step:
+  per moving element rows (t, dx, dy, theta, vx, vy, omega), the translation applied first and
+  the turn about the element's pivot after; base shaking rows (t, ax, ay), acting as the body
+  force -m a(t) in the frame of the base.
+Tables are SI and interpolated linearly, held constant outside their time range.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Protocol
 
-from .scene.schema import Release, Scene
+import numpy as np
+from numpy.typing import NDArray
+
+from .scene.schema import Burst, Fault, Impact, Motion, Release, Scene, Tilt
 from .stepper import Stepper
+
+F64 = NDArray[np.float64]
+#: Samples of a smooth step or ramp over its duration.
+RAMP_SAMPLES = 201
 
 
 class Disturbance(Protocol):
@@ -37,10 +52,165 @@ class ReleaseBodies:
         s.release(self.bodies)
 
 
-def build_disturbances(scene: Scene, body_names: list[str]) -> list[Disturbance]:
-    """The disturbances of an SI scene, in the order given."""
+class ImpactBody:
+    """A body gets a rigid-body velocity (m/s) and spin (rad/s) at a time, and is set free."""
+
+    def __init__(self, spec: Impact, body_names: list[str]) -> None:
+        self.spec = spec
+        self.body = body_names.index(spec.body)
+
+    def event_steps(self, dt: float) -> list[int]:
+        return [int(round(self.spec.time / dt))]
+
+    def apply(self, s: Stepper, step: int, dt: float) -> None:
+        mask = s.body == self.body
+        m = 1.0 / s.inv_m[mask]
+        cx = float(np.sum(m * s.x[mask]) / m.sum())
+        cy = float(np.sum(m * s.y[mask]) / m.sum())
+        w = self.spec.spin
+        vx = self.spec.velocity[0] - w * (s.y[mask] - cy)
+        vy = self.spec.velocity[1] + w * (s.x[mask] - cx)
+        s.impulse(mask, vx - s.vx[mask], vy - s.vy[mask], w)
+        s.release([self.body])
+
+
+class BurstImpulse:
+    """Radial velocity impulse to the discs in a circle: velocity (1 - d/R) at distance d."""
+
+    def __init__(self, spec: Burst) -> None:
+        self.spec = spec
+
+    def event_steps(self, dt: float) -> list[int]:
+        return [int(round(self.spec.time / dt))]
+
+    def apply(self, s: Stepper, step: int, dt: float) -> None:
+        c, radius = self.spec.center, self.spec.radius
+        dx = s.x - c[0]
+        dy = s.y - c[1]
+        d = np.hypot(dx, dy)
+        mask = (d < radius) & (s.free > 0) & (s.role >= 0)
+        d_in = np.maximum(d[mask], 1e-12 * radius)
+        speed = self.spec.velocity * (1.0 - d_in / radius)
+        s.impulse(mask, speed * dx[mask] / d_in, speed * dy[mask] / d_in, None)
+
+
+def build_events(scene: Scene, body_names: list[str]) -> list[Disturbance]:
+    """The event disturbances of an SI scene, in the order given."""
     out: list[Disturbance] = []
     for d in scene.disturbances:
-        if d.kind == "release":
+        if isinstance(d, Release):
             out.append(ReleaseBodies(d, body_names))
+        elif isinstance(d, Impact):
+            out.append(ImpactBody(d, body_names))
+        elif isinstance(d, Burst):
+            out.append(BurstImpulse(d))
     return out
+
+
+# -- kinematics ---------------------------------------------------------------------------------
+def ramp(t: F64, start: float, duration: float, shape: str) -> tuple[F64, F64]:
+    """Fraction 0..1 of a ramp and its rate (1/s) at times t: linear, or the smooth step
+    3 s^2 - 2 s^3 (zero rate at both ends)."""
+    s = np.clip((t - start) / duration, 0.0, 1.0)
+    inside = (t > start) & (t < start + duration)
+    if shape == "linear":
+        return s, np.where(inside, 1.0 / duration, 0.0)
+    return 3 * s**2 - 2 * s**3, np.where(inside, 6 * s * (1 - s) / duration, 0.0)
+
+
+def _ramp_times(start: float, duration: float) -> F64:
+    return np.concatenate([[0.0], start + duration * np.linspace(0.0, 1.0, RAMP_SAMPLES)])
+
+
+def history(rows: F64, quantity: str) -> tuple[F64, F64, F64, F64, F64]:
+    """(t, dx, dy, vx, vy) of a motion table (SI), starting from rest at the origin.
+    Velocities and accelerations are integrated with the trapezoid rule on the table resampled
+    10 times finer (exact for a piecewise-linear velocity)."""
+    t = rows[:, 0]
+    if quantity == "displacement":
+        v = np.stack([np.gradient(rows[:, k], t) for k in (1, 2)], axis=1)
+        return t, rows[:, 1], rows[:, 2], v[:, 0], v[:, 1]
+    fine = np.unique(np.concatenate([np.linspace(t[k], t[k + 1], 11) for k in range(t.size - 1)]))
+    cols = [np.interp(fine, t, rows[:, k]) for k in (1, 2)]
+
+    def integral(f: F64) -> F64:
+        return np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(fine))])
+
+    if quantity == "velocity":
+        vel = cols
+    else:
+        vel = [integral(a) for a in cols]
+    disp = [integral(v) for v in vel]
+    return fine, disp[0], disp[1], vel[0], vel[1]
+
+
+@dataclass
+class Kinematics:
+    """Element motion tables (see the module docstring) and base shaking, SI."""
+
+    elements: NDArray[np.int64]
+    start: NDArray[np.int64]
+    table: F64
+    pivot: F64
+    base: F64 | None
+
+
+def build_kinematics(scene: Scene, element_names: list[str], roles: list[str],
+                     centres: F64) -> Kinematics | None:  # fmt: skip
+    """Motion tables of an SI scene's tilts, faults and motion histories, and its base
+    shaking; None if it has none."""
+    sources: dict[int, list[tuple[F64, F64, F64, F64, F64, F64, F64]]] = {}
+    pivot = centres.copy()
+    pivot_of: dict[int, tuple[float, float]] = {}
+    base = None
+    for d in scene.disturbances:
+        if isinstance(d, Tilt):
+            names = d.elements or [n for n, r in zip(element_names, roles, strict=True)
+                                   if r == "base"]  # fmt: skip
+            t = _ramp_times(d.start, d.duration)
+            f, rate = ramp(t, d.start, d.duration, d.shape)
+            a = math.radians(d.angle)
+            zero = np.zeros_like(t)
+            for n in names:
+                e = element_names.index(n)
+                if e in pivot_of and pivot_of[e] != (d.pivot[0], d.pivot[1]):
+                    raise ValueError(f"element {n!r} tilts about two pivots; give one tilt")
+                pivot_of[e] = (d.pivot[0], d.pivot[1])
+                pivot[e] = d.pivot
+                sources.setdefault(e, []).append((t, zero, zero, a * f, zero, zero, a * rate))
+        elif isinstance(d, Fault):
+            t = _ramp_times(d.start, d.rise_time)
+            f, rate = ramp(t, d.start, d.rise_time, d.shape)
+            zero = np.zeros_like(t)
+            ox, oy = d.offset
+            for n in d.elements:
+                sources.setdefault(element_names.index(n), []).append(
+                    (t, ox * f, oy * f, zero, ox * rate, oy * rate, zero)
+                )
+        elif isinstance(d, Motion):
+            assert d.table is not None
+            t, dx, dy, vx, vy = history(np.asarray(d.table, dtype=float), d.quantity)
+            zero = np.zeros_like(t)
+            for n in d.elements:
+                sources.setdefault(element_names.index(n), []).append(
+                    (t, dx, dy, zero, vx, vy, zero)
+                )
+        elif d.kind == "base_acceleration":
+            assert d.table is not None
+            base = np.asarray(d.table, dtype=float)
+    if not sources and base is None:
+        return None
+    elements = np.array(sorted(sources), np.int64)
+    rows: list[F64] = []
+    start = [0]
+    for e in elements:
+        src = sources[int(e)]
+        times = np.unique(np.concatenate([s[0] for s in src]))
+        cols = [np.zeros_like(times) for _ in range(6)]
+        for s in src:
+            for k in range(6):
+                cols[k] += np.interp(times, s[0], s[k + 1])
+        rows.append(np.stack([times, *cols], axis=1))
+        start.append(start[-1] + times.size)
+    table = np.concatenate(rows) if rows else np.zeros((1, 7))
+    return Kinematics(elements, np.array(start, np.int64), table, pivot, base)

@@ -60,6 +60,8 @@ def gather_kick_drift(
     fx,
     fy,
     tq,
+    gx,
+    gy,
     g,
     dt,
     alpha_g,
@@ -75,9 +77,11 @@ def gather_kick_drift(
     y_ref,
     track,
     diss,
+    work,
     out_disp2,
 ):
-    """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units."""
+    """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units;
+    (gx, gy) is the body acceleration (gravity and base-frame inertia), g gravity's size."""
     n = x.size
     h = 0.5 * alpha_g * dt
     c0 = (1.0 - h) / (1.0 + h)
@@ -106,7 +110,9 @@ def gather_kick_drift(
                 vyp[i] = vy[i]
                 omp[i] = om[i]
             im = inv_m[i]
-            fyi -= g / im
+            # Gravity, plus the inertial force of base shaking in the base frame.
+            fxi += gx / im
+            fyi += gy / im
             if alpha_loc > 0.0:
                 fxi = _local(fxi, vx[i], alpha_loc)
                 fyi = _local(fyi, vy[i], alpha_loc)
@@ -114,16 +120,19 @@ def gather_kick_drift(
             vyo = vy[i]
             vx[i] = c0 * vxo + c1 * fxi * im
             vy[i] = c0 * vyo + c1 * fyi * im
-            if track and alpha_g > 0.0:
+            if track:
                 vmx = 0.5 * (vxo + vx[i])
                 vmy = 0.5 * (vyo + vy[i])
-                diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+                if alpha_g > 0.0:
+                    diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+                # Work of the base-shaking inertial force (gravity is in the potential).
+                work[i] += (gx * vmx + (gy + g) * vmy) / im * dt
             if rotate:
                 if alpha_loc > 0.0:
                     tqi = _local(tqi, om[i], alpha_loc)
                 omo = om[i]
                 om[i] = c0 * omo + c1 * tqi * inv_i[i]
-                if track and alpha_g > 0.0:
+                if track and alpha_g > 0.0 and inv_i[i] > 0.0:
                     wm = 0.5 * (omo + om[i])
                     diss[i] += alpha_g / inv_i[i] * wm * wm * dt
             if drift:
@@ -251,11 +260,16 @@ def run_steps(
     x_ref,
     y_ref,
     disp2,
+    kin,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, contact forces, gather + kick + drift)
     without returning to Python. Returns (steps done, drift pending, lists stale): it stops
     early, before computing forces on stale lists, as soon as a disc has moved more than half
     the skin since the lists were built; the caller rebuilds them and calls again."""
+    moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
+    gx = 0.0
+    gy = -g
+    e2 = 0.0
     done = 0
     while done < nsteps:
         if drift_pending:
@@ -263,6 +277,15 @@ def run_steps(
             drift_pending = False
             if _lists_stale(disp2, skin):
                 return done, False, True
+        t = (k_next + done) * dt  # time of this step's forces
+        if moving:
+            e2 = move_elements(t, m_elem, m_start, m_tab, pivot, corners0, corners, ecen, evel,
+                               eom, corners_ref)  # fmt: skip
+            if _elements_stale(disp2, e2, skin):
+                return done, False, True
+        if base:
+            gx = -_interp(b_tab, 0, b_tab.shape[0], t, 1)
+            gy = -g - _interp(b_tab, 0, b_tab.shape[0], t, 2)
         contacts.disc_pairs(
             x,
             y,
@@ -361,6 +384,8 @@ def run_steps(
             fx,
             fy,
             tq,
+            gx,
+            gy,
             g,
             dt,
             alpha_g,
@@ -376,11 +401,84 @@ def run_steps(
             y_ref,
             track,
             diss,
+            work,
             disp2,
         )
         done += 1
         if hold:
             drift_pending = True
-        elif _lists_stale(disp2, skin):
+        elif _elements_stale(disp2, e2, skin):
             return done, False, True
     return done, drift_pending, False
+
+
+@nb.njit(**_JIT)
+def _elements_stale(disp2, e2, skin):
+    d = math.sqrt(disp2.max())
+    return max(2.0 * d, d + math.sqrt(e2)) > skin
+
+
+@nb.njit(inline="always", **_JIT)
+def _interp(tab, lo, hi, t, col):
+    """Linear interpolation of column ``col`` of rows lo..hi-1 of ``tab`` (column 0: time),
+    held constant outside the table."""
+    if t <= tab[lo, 0]:
+        return tab[lo, col]
+    if t >= tab[hi - 1, 0]:
+        return tab[hi - 1, col]
+    a = lo
+    b = hi - 1
+    while b - a > 1:
+        m = (a + b) // 2
+        if tab[m, 0] <= t:
+            a = m
+        else:
+            b = m
+    w = (t - tab[a, 0]) / (tab[b, 0] - tab[a, 0])
+    return tab[a, col] + w * (tab[b, col] - tab[a, col])
+
+
+@nb.njit(**_JIT)
+def move_elements(t, m_elem, m_start, m_tab, pivot, corners0, corners, ecen, evel, eom,
+                  corners_ref):  # fmt: skip
+    """Place each moving element at time t (s): its reference corners shifted by (dx, dy) and
+    turned by theta about its pivot, with the velocity (vx, vy) of the pivot's image and the
+    angular velocity omega. Table columns: t, dx, dy, theta, vx, vy, omega. Returns the
+    largest squared corner displacement since the lists were built."""
+    e2 = 0.0
+    for k in range(m_elem.size):
+        e = m_elem[k]
+        lo = m_start[k]
+        hi = m_start[k + 1]
+        dx = _interp(m_tab, lo, hi, t, 1)
+        dy = _interp(m_tab, lo, hi, t, 2)
+        th = _interp(m_tab, lo, hi, t, 3)
+        vx = _interp(m_tab, lo, hi, t, 4)
+        vy = _interp(m_tab, lo, hi, t, 5)
+        w = _interp(m_tab, lo, hi, t, 6)
+        c = math.cos(th)
+        s = math.sin(th)
+        px = pivot[e, 0]
+        py = pivot[e, 1]
+        cx = 0.0
+        cy = 0.0
+        for j in range(4):
+            ax = corners0[e, j, 0] + dx - px
+            ay = corners0[e, j, 1] + dy - py
+            corners[e, j, 0] = px + c * ax - s * ay
+            corners[e, j, 1] = py + s * ax + c * ay
+            cx += corners[e, j, 0]
+            cy += corners[e, j, 1]
+            d2 = (corners[e, j, 0] - corners_ref[e, j, 0]) ** 2 + (
+                corners[e, j, 1] - corners_ref[e, j, 1]) ** 2  # fmt: skip
+            if d2 > e2:
+                e2 = d2
+        cx *= 0.25
+        cy *= 0.25
+        ecen[e, 0] = cx
+        ecen[e, 1] = cy
+        # Velocity of the centre: the turned translation rate plus omega x (centre - pivot).
+        evel[e, 0] = c * vx - s * vy - w * (cy - py)
+        evel[e, 1] = s * vx + c * vy + w * (cx - px)
+        eom[e] = w
+    return e2

@@ -147,7 +147,7 @@ def build_model(scene: Scene) -> Model:
         raise ValueError("build_model needs an SI scene; convert it with tsunami2d.scene.to_si")
     g = scene_gravity(scene)
     mat_names, tables = pair_tables(scene)
-    xs, ys, rs, mats, bodies, roles, held = [], [], [], [], [], [], []
+    xs, ys, rs, mats, bodies, roles, held, locked = [], [], [], [], [], [], [], []
     for b_idx, body in enumerate(scene.bodies):
         if body.fill is not None:
             f = body.fill
@@ -172,12 +172,15 @@ def build_model(scene: Scene) -> Model:
         bodies.append(np.full(n, b_idx, np.int32))
         roles.append(np.full(n, ROLE_CODES[body.role], np.int8))
         held.append(np.full(n, body.hold_during_turn_on))
+        locked.append(np.full(n, body.rotation == "locked"))
     x = np.concatenate(xs)
     y = np.concatenate(ys)
     r = np.concatenate(rs)
     mat = np.concatenate(mats)
     rho = np.array([_density(scene.materials[n], g) for n in mat_names])
     mass = rho[mat] * math.pi * r**2 * scene.thickness
+    # A locked disc has infinite rotational inertia (1/I = 0 stops its spin).
+    inertia = np.where(np.concatenate(locked), np.inf, 0.5 * mass * r**2)
     corners = np.array(
         [orient_ccw(np.asarray(e.corners, dtype=float)) for e in scene.elements]
     ).reshape(-1, 4, 2)
@@ -190,7 +193,7 @@ def build_model(scene: Scene) -> Model:
         y=y,
         r=r,
         mass=mass,
-        inertia=0.5 * mass * r**2,
+        inertia=inertia,
         mat=mat,
         body=np.concatenate(bodies),
         role=np.concatenate(roles),

@@ -157,8 +157,33 @@ def make_plan(scene: Scene) -> Plan:
             else ("held bodies stay fixed throughout" if held else "no held bodies"),
         )
     )
-    t.append(Term("moving_elements", False, "no prescribed element motion in this scene"))
-    t.append(Term("base_motion", False, "no seismic input"))
+    kinds = [d.kind for d in scene.disturbances]
+    moving = [k for k in kinds if k in ("tilt", "fault", "motion")]
+    t.append(
+        Term(
+            "moving_elements",
+            bool(moving),
+            f"prescribed by {sorted(set(moving))}"
+            if moving
+            else "no tilt, fault or motion history: elements stay fixed",
+        )
+    )
+    base = "base_acceleration" in kinds
+    t.append(
+        Term(
+            "base_motion",
+            base,
+            "base acceleration history given" if base else "no seismic input: no base-motion term",
+        )
+    )
+    kicks = [k for k in kinds if k in ("impact", "burst")]
+    t.append(
+        Term(
+            "velocity_impulses",
+            bool(kicks),
+            f"{sorted(set(kicks))}" if kicks else "no impact or burst",
+        )
+    )
     o = scene.outputs
     t.append(
         Term(

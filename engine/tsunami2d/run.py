@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .disturbances import Disturbance, build_disturbances
+from .disturbances import Disturbance, build_events, build_kinematics
 from .errors import NumericalInstability, TurnOnFailed
 from .integrate import finite_check
 from .model import Model, build_model, critical_time_step
@@ -406,8 +406,15 @@ def _dynamic(
     k_frame = (
         max(1, int(round(si.outputs.frames.interval / dt))) if si.outputs.frames is not None else 0
     )
+    kin = build_kinematics(si, s.model.element_names, [e.role for e in si.elements], s.ecen)
+    if kin is not None:
+        if kin.elements.size:
+            s.set_motion(kin.elements, kin.start, kin.table, kin.pivot)
+        if kin.base is not None:
+            s.set_base_shaking(kin.base)
+        s.kinematics_on = True
     events: dict[int, list[Disturbance]] = {}
-    for d in build_disturbances(si, s.model.body_names):
+    for d in build_events(si, s.model.body_names):
         for k in d.event_steps(dt):
             events.setdefault(k, []).append(d)
 
@@ -415,6 +422,7 @@ def _dynamic(
         for d in events.pop(n, []):
             d.apply(s, n, dt)
 
+    s.come_to_rest()
     act(0)
     s.restart_at_rest()
     remove = si.domain is not None and si.domain.on_exit == "remove"

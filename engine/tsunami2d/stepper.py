@@ -93,6 +93,18 @@ class Stepper:
         self.ecen = self.corners.mean(axis=1) if ne else np.zeros((0, 2))
         self.evel = np.zeros((ne, 2))
         self.eom = np.zeros(ne)
+        # Prescribed element motion and base shaking (off until set_motion/set_base_shaking;
+        # active only in the dynamic phase, from the step of t = 0).
+        self.corners0 = self.corners.copy()
+        self.corners_ref = self.corners.copy()
+        self.pivot = self.ecen.copy()
+        self.m_elem = np.zeros(0, np.int64)
+        self.m_start = np.zeros(1, np.int64)
+        self.m_tab = np.zeros((1, 7))
+        self.b_tab = np.zeros((1, 3))
+        self.base = False
+        self.kinematics_on = False
+        self.t0_step = 0
         self.t = model.tables
         self.frictional = plan["disc_disc_shear"]
         self.frictional_e = plan["disc_element_shear"]
@@ -195,6 +207,8 @@ class Stepper:
         self.eqy = np.zeros(nc)
         self.x_ref = self.x.copy()
         self.y_ref = self.y.copy()
+        self.corners_ref = self.corners.copy()
+        self.disp2[:] = 0.0  # displacements count from this build
         self.rebuilds += 0 if first else 1
 
     def _check_lists(self) -> None:
@@ -307,6 +321,7 @@ class Stepper:
             self.fx,
             self.fy,
             self.tq,
+            *self._body_acceleration(),
             self.model.gravity,
             self.dt,
             p.alpha_global,
@@ -322,8 +337,36 @@ class Stepper:
             self.y_ref,
             self.track,
             self.diss,
+            self.work,
             self.disp2,
         )
+
+    def _body_acceleration(self) -> tuple[float, float]:
+        """(gx, gy) at the time of the next force evaluation, m/s^2: gravity, and with base
+        shaking the inertial acceleration -a_base(t) of the base frame."""
+        g = self.model.gravity
+        if not (self.base and self.kinematics_on):
+            return 0.0, -g
+        t = (self.step - self.t0_step) * self.dt
+        ax = float(np.interp(t, self.b_tab[:, 0], self.b_tab[:, 1]))
+        ay = float(np.interp(t, self.b_tab[:, 0], self.b_tab[:, 2]))
+        return -ax, -g - ay
+
+    def set_motion(self, elements: np.ndarray, start: np.ndarray, table: np.ndarray,
+                   pivot: np.ndarray) -> None:  # fmt: skip
+        """Prescribe element motion: element ``elements[k]`` follows rows start[k]:start[k+1]
+        of ``table`` (columns t s, dx m, dy m, theta rad, vx m/s, vy m/s, omega rad/s; the
+        translation is applied first, then the turn about ``pivot[e]``)."""
+        self.m_elem = np.ascontiguousarray(elements, np.int64)
+        self.m_start = np.ascontiguousarray(start, np.int64)
+        self.m_tab = np.ascontiguousarray(table, np.float64)
+        self.pivot = np.ascontiguousarray(pivot, np.float64)
+
+    def set_base_shaking(self, table: np.ndarray) -> None:
+        """Base acceleration history: rows (t s, ax m/s^2, ay m/s^2); the model is computed
+        in the frame of the base, where it acts as a body force -m a(t) on every disc."""
+        self.b_tab = np.ascontiguousarray(table, np.float64)
+        self.base = True
 
     def advance(self, nsteps: int, stop_before_drift: bool = False) -> None:
         """Run ``nsteps`` steps. With ``stop_before_drift`` the state afterwards is that of the
@@ -345,34 +388,49 @@ class Stepper:
                 self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.corners.shape[0] > 0, self.vxp, self.vyp,
-                self.omp, self.x_ref, self.y_ref, self.disp2,
+                self.omp, self.x_ref, self.y_ref, self.disp2, self._kinematics(),
             )  # fmt: skip
             self.step += done
             remaining -= done
             if stale:
                 self._rebuild()
 
-    def restart_at_rest(self) -> None:
-        """Start a phase from the current positions at rest: velocities and energy
-        accumulators are zeroed and the first kick (forces at these positions, no dashpot
-        velocity) is applied; its drift is pending, so the state is that of t_0."""
+    def _kinematics(self) -> tuple[object, ...]:
+        moving = self.kinematics_on and self.m_elem.size > 0
+        return (moving, self.step - self.t0_step, self.m_elem, self.m_start, self.m_tab,
+                self.pivot, self.corners0, self.corners_ref, self.base and self.kinematics_on,
+                self.b_tab)  # fmt: skip
+
+    def come_to_rest(self) -> None:
+        """Zero velocities and the energy accumulators (the end of turn-on)."""
         for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp, self.diss, self.work):
             a[:] = 0.0
+
+    def restart_at_rest(self) -> None:
+        """Start the dynamic phase from the current positions and velocities (at rest after
+        :meth:`come_to_rest`, but for impulses given at t = 0): the first kick is applied and
+        its drift is pending, so the state is that of t_0."""
+        v0 = (self.vx.copy(), self.vy.copy(), self.om.copy())
         if self.drift_pending:
             self.step -= 1  # the pending drift belonged to the kick being replaced
+        self.t0_step = self.step
+        if self.kinematics_on and self.m_elem.size:
+            integrate.move_elements(0.0, self.m_elem, self.m_start, self.m_tab, self.pivot,
+                                    self.corners0, self.corners, self.ecen, self.evel,
+                                    self.eom, self.corners_ref)  # fmt: skip
         self.forces()
-        # A half kick, v(1/2) = v(0) + dt/2 a(0), with v(-1/2) = -v(1/2) so that the velocity
-        # at t_0 is exactly 0: the start is then second-order accurate (y = y0 - g t^2/2 exactly
-        # at every step under constant acceleration).
+        # A half kick, v(1/2) = v(0) + dt/2 a(0): the start is then second-order accurate
+        # (y = y0 - g t^2/2 exactly at every step under constant acceleration).
         dt = self.dt
         self.dt = 0.5 * dt
         try:
             self._kick(drift=False, save_prev=False)
         finally:
             self.dt = dt
-        self.vxp[:] = -self.vx
-        self.vyp[:] = -self.vy
-        self.omp[:] = -self.om
+        # v(-1/2) = 2 v(0) - v(1/2), so that the velocity at t_0 is v(0).
+        self.vxp[:] = 2.0 * v0[0] - self.vx
+        self.vyp[:] = 2.0 * v0[1] - self.vy
+        self.omp[:] = 2.0 * v0[2] - self.om
         self.step += 1
         self.drift_pending = True
 
@@ -395,7 +453,8 @@ class Stepper:
         m = 1.0 / self.inv_m
         ke = 0.5 * np.sum(m * (self.vx * self.vxp + self.vy * self.vyp))
         if self.rotate:
-            ke += 0.5 * np.sum(self.om * self.omp / self.inv_i)
+            spins = self.inv_i > 0  # locked discs (1/I = 0) do not turn
+            ke += 0.5 * np.sum(self.om[spins] * self.omp[spins] / self.inv_i[spins])
         return float(ke)
 
     def potential_energy(self, y0: float = 0.0) -> float:
@@ -443,6 +502,25 @@ class Stepper:
             self.diss[idx[0]] += ke
         self.removed += int(idx.size)
         return ke
+
+    def impulse(self, mask: np.ndarray, dvx: np.ndarray, dvy: np.ndarray,
+                spin: float | None) -> None:  # fmt: skip
+        """Add velocity (m/s) to the discs in ``mask`` (and set their spin, rad/s); the kinetic
+        energy this adds is booked as input work."""
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return
+        m = 1.0 / self.inv_m[idx]
+        ke0 = 0.5 * float(np.sum(m * (self.vx[idx] ** 2 + self.vy[idx] ** 2)))
+        self.vx[idx] += dvx
+        self.vy[idx] += dvy
+        ke1 = 0.5 * float(np.sum(m * (self.vx[idx] ** 2 + self.vy[idx] ** 2)))
+        if spin is not None and self.rotate:
+            turn = idx[self.inv_i[idx] > 0]  # locked discs keep zero spin
+            ke0 += 0.5 * float(np.sum(self.om[turn] ** 2 / self.inv_i[turn]))
+            self.om[turn] = spin
+            ke1 += 0.5 * float(np.sum(spin**2 / self.inv_i[turn]))
+        self.work[idx[0]] += ke1 - ke0
 
     def release(self, body_ids: list[int]) -> None:
         """Set the discs of these bodies free (they integrate from the next step)."""

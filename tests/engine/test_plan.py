@@ -46,6 +46,7 @@ TERMS = {
     "release",
     "moving_elements",
     "base_motion",
+    "velocity_impulses",
     "record_runup",
     "record_gauges",
     "record_walls",

@@ -11,10 +11,12 @@ import os
 import typing
 from typing import Any
 
-from pydantic import BaseModel
+import numpy as np
+from pydantic import BaseModel, ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..units import Dim, factor, scale_numbers
-from .schema import ROLE_CODES, DiscBody, Element, Material, Scene
+from .schema import ROLE_CODES, DiscBody, Element, Material, Scene, check_history
 from .validate import check_scene
 
 __all__ = [
@@ -30,22 +32,63 @@ __all__ = [
 ]
 
 
-def parse_scene(data: dict[str, Any] | str | Scene) -> Scene:
+def parse_scene(
+    data: dict[str, Any] | str | Scene,
+    *,
+    base_dir: str | os.PathLike[str] | None = None,
+    allow_files: bool = True,
+) -> Scene:
     """Validate a scene given as a dict, a JSON string or a Scene; raise
-    ``pydantic.ValidationError`` naming each bad field."""
+    ``pydantic.ValidationError`` naming each bad field. Motion tables given as ``csv`` are read
+    (relative to ``base_dir``, default the working directory) and stored inline, so the scene
+    is self-contained; ``allow_files=False`` refuses them (for scenes from the network)."""
     if isinstance(data, Scene):
         scene = data
     elif isinstance(data, str):
         scene = Scene.model_validate_json(data)
     else:
         scene = Scene.model_validate(data)
+    _load_tables(scene, base_dir, allow_files)
     return check_scene(scene)
 
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
-    """Read and validate a scene JSON file (in the units it states)."""
+    """Read and validate a scene JSON file (in the units it states); CSV tables it names are
+    found relative to the file."""
     with open(path, encoding="utf-8") as fh:
-        return parse_scene(json.load(fh))
+        return parse_scene(json.load(fh), base_dir=os.path.dirname(os.path.abspath(path)))
+
+
+def _load_tables(scene: Scene, base_dir: Any, allow_files: bool) -> None:
+    errors: list[InitErrorDetails] = []
+    for i, d in enumerate(scene.disturbances):
+        csv = getattr(d, "csv", None)
+        if csv is None:
+            continue
+        loc: tuple[str | int, ...] = ("disturbances", i, "csv")
+        if not allow_files:
+            msg = "files cannot be read here; give the history inline as 'table'"
+            errors.append(_error(loc, msg, csv))
+            continue
+        path = csv if base_dir is None or os.path.isabs(csv) else os.path.join(base_dir, csv)
+        try:
+            rows = np.atleast_2d(np.genfromtxt(path, delimiter=",", comments="#"))
+            rows = rows[np.all(np.isfinite(rows), axis=1)]  # drops a header line
+            if rows.ndim != 2 or rows.shape[1] != 3:
+                raise ValueError(f"{csv}: needs 3 columns t, x, y")
+            table = [(float(a), float(b), float(c)) for a, b, c in rows]
+            check_history(table)
+        except (OSError, ValueError) as exc:
+            errors.append(_error(loc, f"cannot use {csv!r}: {exc}", csv))
+            continue
+        d.table = table  # type: ignore[union-attr]
+        d.csv = None  # type: ignore[union-attr]
+    if errors:
+        raise ValidationError.from_exception_data("Scene", errors)
+
+
+def _error(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError("scene_check", msg), loc=loc, input=value)
 
 
 def _dim_of(annotation_metadata: list[Any]) -> Dim | None:
@@ -89,4 +132,11 @@ def to_si(scene: Scene) -> Scene:
         return scene
     data = _convert(scene, lambda dim: factor(dim, scene.units))
     data["units"] = "SI"
+    # History tables mix dimensions by column: time stays, x and y take the quantity's unit.
+    for d in data["disturbances"]:
+        dim = {"motion": d.get("quantity"), "base_acceleration": "acceleration"}.get(d["kind"])
+        if dim is not None and d.get("table") is not None:
+            dim = "length" if dim == "displacement" else dim
+            f = factor(dim, scene.units)
+            d["table"] = [(t, x * f, y * f) for t, x, y in d["table"]]
     return Scene.model_validate(data)

@@ -133,6 +133,9 @@ class DiscBody(_Model):
     hold_during_turn_on: bool = Field(
         False, description="Held fixed while gravity is turned on (e.g. rock on a slope)."
     )
+    rotation: Literal["free", "locked"] = Field(
+        "free", description="'locked': the discs do not rotate (a block that slides, not rolls)."
+    )
 
     @model_validator(mode="after")
     def _fill_or_discs(self) -> DiscBody:
@@ -299,7 +302,114 @@ class Release(_Model):
     time: Annotated[float, Field(ge=0), Dim("time")] = 0.0
 
 
-Disturbance = Annotated[Release, Field(discriminator="kind")]
+Shape = Literal["linear", "smooth"]
+
+
+class Tilt(_Model):
+    """Regional tectonic tilting: elements turn about a pivot by an angle over a duration."""
+
+    kind: Literal["tilt"]
+    angle: Annotated[float, Dim("angle")] = Field(
+        description="Final rotation, degrees, counter-clockwise positive."
+    )
+    pivot: Annotated[Point, Dim("length")]
+    start: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+    duration: Duration
+    shape: Shape = Field("smooth", description="linear ramp, or smooth step (3s^2 - 2s^3)")
+    elements: list[str] | None = Field(
+        None, description="Elements that tilt (default: every element of role 'base')."
+    )
+
+
+class Fault(_Model):
+    """Abrupt fault displacement: named elements move by an offset over a rise time."""
+
+    kind: Literal["fault"]
+    elements: list[str] = Field(min_length=1)
+    offset: Annotated[Point, Dim("length")] = Field(description="(dx, dy); dy > 0 uplift.")
+    start: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+    rise_time: Duration
+    shape: Shape = "smooth"
+
+
+class Motion(_Model):
+    """Prescribed motion history of elements (earthquake shaking of a structure, piston
+    wave-maker): rows [t, x, y] of displacement, velocity or acceleration, interpolated
+    linearly; given inline as ``table`` or as a CSV file (columns t, x, y; a header line is
+    allowed) in the scene's units."""
+
+    kind: Literal["motion"]
+    elements: list[str] = Field(min_length=1)
+    quantity: Literal["displacement", "velocity", "acceleration"]
+    table: list[tuple[float, float, float]] | None = None
+    csv: str | None = Field(None, description="Path of a CSV file (relative: to the scene).")
+
+    @model_validator(mode="after")
+    def _table(self) -> Motion:
+        _check_table(self)
+        return self
+
+
+class BaseShaking(_Model):
+    """Base acceleration of the whole model (earthquake): rows [t, ax, ay], as ``table`` or
+    ``csv``. The analysis runs in the frame of the base, where it is a body force -m a(t)."""
+
+    kind: Literal["base_acceleration"]
+    table: list[tuple[float, float, float]] | None = None
+    csv: str | None = None
+
+    @model_validator(mode="after")
+    def _table(self) -> BaseShaking:
+        _check_table(self)
+        return self
+
+
+class Impact(_Model):
+    """A body (meteorite, falling block) gets a velocity (and spin) at a time; held bodies are
+    released."""
+
+    kind: Literal["impact"]
+    body: str
+    velocity: Annotated[Point, Dim("velocity")]
+    spin: Annotated[float, Dim("rate")] = Field(0.0, description="rad/s, counter-clockwise.")
+    time: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+
+
+class Burst(_Model):
+    """Underwater explosion or gas-hydrate burst: discs within a circle get a radial velocity
+    impulse, largest at the centre and falling linearly to zero at the radius."""
+
+    kind: Literal["burst"]
+    center: Annotated[Point, Dim("length")]
+    radius: PositiveLength
+    velocity: Annotated[float, Field(gt=0), Dim("velocity")] = Field(
+        description="Radial speed given at the centre."
+    )
+    time: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+
+
+def _check_table(d: Motion | BaseShaking) -> None:
+    if (d.table is None) == (d.csv is None):
+        raise ValueError("give exactly one of table (rows [t, x, y]) or csv (a file path)")
+    if d.table is not None:
+        check_history(d.table)
+
+
+def check_history(rows: list[tuple[float, float, float]]) -> None:
+    """A motion table needs >= 2 rows with strictly increasing times."""
+    if len(rows) < 2:
+        raise ValueError("a history needs at least 2 rows [t, x, y]")
+    for k in range(1, len(rows)):
+        if not rows[k][0] > rows[k - 1][0]:
+            raise ValueError(
+                f"times must increase strictly: row {k} has t = {rows[k][0]} after "
+                f"t = {rows[k - 1][0]}; sort the table and remove repeated times"
+            )
+
+
+Disturbance = Annotated[
+    Release | Tilt | Fault | Motion | BaseShaking | Impact | Burst, Field(discriminator="kind")
+]
 
 
 class Scene(_Model):

@@ -84,6 +84,16 @@ def check_scene(scene: Scene) -> Scene:
                         "to release; set its hold_during_turn_on to true",
                         name,
                     )
+        if d.kind in ("tilt", "fault", "motion"):
+            for k, name in enumerate(d.elements or []):
+                need_element(("disturbances", i, "elements", k), name)
+        if d.kind == "impact" and d.body not in body_names:
+            err.add(
+                ("disturbances", i, "body"),
+                f"unknown body {d.body!r}; name one of {body_names}",
+                d.body,
+            )
+        if d.kind == "release":
             if d.time > scene.run.duration:
                 err.add(
                     ("disturbances", i, "time"),
