@@ -48,11 +48,12 @@ def load_scene(path: Any) -> Scene:
     return _load(path)
 
 
-def parse_scene(data: Any) -> Scene:
-    """Validate a scene given as a dict or JSON string; raises pydantic.ValidationError."""
+def parse_scene(data: Any, **kwargs: Any) -> Scene:
+    """Validate a scene given as a dict or JSON string; raises pydantic.ValidationError.
+    Keywords: ``base_dir`` (where CSV tables are found), ``allow_files``."""
     from .scene import parse_scene as _parse
 
-    return _parse(data)
+    return _parse(data, **kwargs)
 
 
 def plan(scene: Any) -> Plan:

@@ -203,3 +203,23 @@ def test_plan_names_the_disturbance_terms() -> None:
     p = tsunami2d.plan(scene([{"kind": "base_acceleration", "table": [[0, 0, 0], [1, 1, 0]]}]))
     assert p["base_motion"] and not p["moving_elements"]
     assert not tsunami2d.plan(scene([]))["base_motion"]
+
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["fault_offset", "tectonic_tilt", "earthquake_reservoir", "meteor_impact", "breakwater",
+     "submarine_landslide"],
+)  # fmt: skip
+def test_example_scene_runs(name: str) -> None:
+    """Each disturbance example loads (CSV next to it), settles and runs its first second
+    without instability, losing no disc; its energy books close to 2 % of the potential
+    energy (damped contacts; the disturbance's work is booked as input)."""
+    sc = load_scene(EXAMPLES / f"{name}.json").model_dump(by_alias=True)
+    sc["run"]["duration"] = 1.0
+    sc["outputs"]["frames"] = None
+    summary = tsunami2d.simulate(parse_scene(sc))
+    assert summary.status == "complete" and summary.removed_discs == 0
+    assert summary.recorders["energy"]["max_balance_error_fraction"] < 0.02

@@ -1,0 +1,214 @@
+"""Writes the example scenes of the disturbances (run once; the JSON files are committed).
+
+    python examples/generate.py
+
+Each scene is in US units (ft, lbf, s, pcf), like the paper's; geometry in plain numbers so the
+JSON stays readable. The seed case (reservoir_rockfall.json) is not generated here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).parent
+WATER = {"unit_weight": 62.4, "normal_stiffness": 4.0e6}
+ROCK = {"unit_weight": 150.0, "normal_stiffness": 1.0e7}
+CONCRETE = {"unit_weight": 150.0, "normal_stiffness": 1.0e7}
+
+
+def quad(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
+    """An axis-aligned rectangle as 4 corners."""
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+def element(name: str, corners: list[list[float]], role: str = "base") -> dict[str, Any]:
+    return {"name": name, "material": "base", "role": role, "corners": corners}
+
+
+def water(polygon: list[list[float]], radius: float = 5.0) -> dict[str, Any]:
+    return {"name": "water", "material": "water", "role": "water",
+            "fill": {"polygon": polygon, "radius": radius, "packing": "hex"}}  # fmt: skip
+
+
+def basin(length: float, depth: float, wall_height: float) -> list[dict[str, Any]]:
+    """A flat bed with a vertical wall at each end."""
+    return [
+        element("bed", quad(-20, -10, length + 20, 0)),
+        element("left_wall", quad(-20, 0, 0, wall_height)),
+        element("right_wall", quad(length, 0, length + 20, wall_height), role="structure"),
+    ]
+
+
+def scene(name: str, description: str, bodies: list[dict[str, Any]],
+          elements: list[dict[str, Any]], disturbances: list[dict[str, Any]], duration: float,
+          outputs: dict[str, Any], domain: dict[str, Any],
+          materials: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    return {
+        "name": name,
+        "description": description,
+        "units": "US",
+        "thickness": 1.0,
+        "domain": domain,
+        "materials": materials or {"water": WATER, "base": CONCRETE},
+        "bodies": bodies,
+        "elements": elements,
+        "damping": {"local": {"normal": 0.3, "shear": 0.0}, "global": 0.0},
+        "run": {"gravity": 32.2, "duration": duration, "turn_on": {"max_time": 30.0}},
+        "disturbances": disturbances,
+        "outputs": {"sample_interval": 0.05, "energy": True, "frames": {"interval": 1.0},
+                    **outputs},
+    }  # fmt: skip
+
+
+def fault_offset() -> dict[str, Any]:
+    # The fault block reaches 60 ft down so that, lifted 20 ft, its sides still close the bed.
+    els = [
+        element("bed_left", quad(-20, -10, 400, 0)),
+        element("fault_block", quad(400, -60, 600, 0)),
+        element("bed_right", quad(600, -10, 1020, 0)),
+        element("left_wall", quad(-20, 0, 0, 200)),
+        element("right_wall", quad(1000, 0, 1020, 200), role="structure"),
+    ]
+    return scene(
+        "fault_offset",
+        "A 20 ft abrupt thrust uplift (rise time 1 s) of a 200 ft bed segment under a 100 ft "
+        "deep, 1000 ft long basin: the water column is pushed up and two waves run to the walls.",
+        [water(quad(0, 0, 1000, 100))], els,
+        [{"kind": "fault", "elements": ["fault_block"], "offset": [0, 20], "rise_time": 1.0}],
+        30.0,
+        {"gauges": {"x": [100, 500, 900]}, "walls": [{"element": "right_wall"}],
+         "runup": [{"name": "right", "elements": ["right_wall"]}]},
+        {"xmin": -200, "xmax": 1200, "ymin": -200, "ymax": 800, "on_exit": "remove"},
+    )  # fmt: skip
+
+
+def tectonic_tilt() -> dict[str, Any]:
+    return scene(
+        "tectonic_tilt",
+        "A 1000 ft basin, 100 ft deep, tilted by 1 deg about its centre over 2 s: the water "
+        "sloshes with the basin's seiche period 2L/sqrt(gh) ~ 35 s.",
+        [water(quad(0, 0, 1000, 100))], basin(1000, 100, 200),
+        [{"kind": "tilt", "angle": 1.0, "pivot": [500, 0], "duration": 2.0,
+          "elements": ["bed", "left_wall", "right_wall"]}],
+        40.0,
+        {"gauges": {"x": [50, 500, 950]}, "runup": [{"name": "right", "elements": ["right_wall"]}]},
+        {"xmin": -200, "xmax": 1200, "ymin": -200, "ymax": 800, "on_exit": "remove"},
+    )  # fmt: skip
+
+
+def earthquake_reservoir() -> dict[str, Any]:
+    # 0.3 g at 2 Hz for 8 s with 1 s tapers, written next to the scene as a CSV.
+    rows = ["t_s,ax_ft_per_s2,ay_ft_per_s2"]
+    for k in range(0, 1001):
+        t = k * 0.01
+        taper = min(1.0, t, max(0.0, 10.0 - t))
+        rows.append(f"{t:.2f},{0.3 * 32.2 * taper * math.sin(2 * math.pi * 2 * t):.6f},0")
+    (HERE / "earthquake_reservoir.csv").write_text("\n".join(rows) + "\n")
+    els = basin(800, 100, 140)
+    els[2]["name"] = "dam"
+    return scene(
+        "earthquake_reservoir",
+        "An 800 ft reservoir, 100 ft deep, against a dam, shaken by a 0.3 g, 2 Hz base "
+        "acceleration (earthquake_reservoir.csv) for 10 s: hydrodynamic load on the dam.",
+        [water(quad(0, 0, 800, 100))], els,
+        [{"kind": "base_acceleration", "csv": "earthquake_reservoir.csv"}],
+        15.0,
+        {"walls": [{"element": "dam"}], "gauges": {"x": [50, 400, 750]}},
+        {"xmin": -200, "xmax": 1000, "ymin": -200, "ymax": 800, "on_exit": "remove"},
+    )  # fmt: skip
+
+
+def meteor_impact() -> dict[str, Any]:
+    meteor = {
+        "name": "meteor",
+        "material": "rock",
+        "role": "impactor",
+        "hold_during_turn_on": True,
+        "fill": {"polygon": quad(700, 300, 760, 360), "radius": 10.0, "packing": "hex"},
+    }
+    return scene(
+        "meteor_impact",
+        "A 60 ft rock impactor strikes 100 ft deep open water at 300 ft/s, 45 deg, in a "
+        "2000 ft basin: crater, splash and radiating waves.",
+        [water(quad(0, 0, 2000, 100)), meteor], basin(2000, 100, 300),
+        [{"kind": "impact", "body": "meteor", "velocity": [212.0, -212.0]}],
+        30.0,
+        {"gauges": {"x": [500, 1000, 1500]},
+         "runup": [{"name": "right", "elements": ["right_wall"]}]},
+        {"xmin": -500, "xmax": 2500, "ymin": -200, "ymax": 3000, "on_exit": "remove"},
+        materials={"water": WATER, "rock": ROCK, "base": CONCRETE},
+    )  # fmt: skip
+
+
+def breakwater() -> dict[str, Any]:
+    # A piston (the left wall) pushes 15 ft in 4 s: a long wave that strikes the caisson.
+    t = [i * 0.25 for i in range(0, 25)]
+    stroke = [[ti, 15.0 * (3 * min(ti / 4, 1) ** 2 - 2 * min(ti / 4, 1) ** 3), 0.0] for ti in t]
+    els = [
+        element("bed", quad(-60, -10, 1020, 0)),
+        element("piston", quad(-20, 0, 0, 120)),
+        element("caisson", quad(900, 0, 960, 80), role="structure"),
+        element("harbour_wall", quad(1000, 0, 1020, 150)),
+    ]
+    return scene(
+        "breakwater",
+        "A piston wave-maker (15 ft stroke in 4 s) sends a long wave along a 900 ft channel, "
+        "50 ft deep, onto a vertical caisson breakwater 60 ft wide and 80 ft high.",
+        [water(quad(0, 0, 900, 50))], els,
+        [{"kind": "motion", "elements": ["piston"], "quantity": "displacement", "table": stroke}],
+        30.0,
+        {"walls": [{"element": "caisson"}], "gauges": {"x": [200, 600, 880]},
+         "runup": [{"name": "caisson", "elements": ["caisson"]}]},
+        {"xmin": -200, "xmax": 1200, "ymin": -200, "ymax": 800, "on_exit": "remove"},
+    )  # fmt: skip
+
+
+def submarine_landslide() -> dict[str, Any]:
+    a = math.radians(30)
+    # A 30 deg submerged slope from (0, 150) down to the bed at y = 0; the slide sits on it.
+    x1 = 150 / math.tan(a)
+    slope = [[0.0, 150.0], [x1, 0.0], [x1, -10.0], [0.0, 140.0]]
+    els = [
+        element("slope", slope),
+        element("bed", quad(x1, -10, 1500, 0)),
+        element("back", quad(-20, 140, 0, 300)),
+        element("right_wall", quad(1500, -10, 1520, 300), role="structure"),
+    ]
+    d, n = (math.cos(a), -math.sin(a)), (math.sin(a), math.cos(a))
+    p0 = (20 * d[0], 150 + 20 * d[1])
+    p1 = (140 * d[0], 150 + 140 * d[1])
+    slide_poly = [list(p0), list(p1), [p1[0] + 40 * n[0], p1[1] + 40 * n[1]],
+                  [p0[0] + 40 * n[0], p0[1] + 40 * n[1]]]  # fmt: skip
+    slide = {
+        "name": "slide",
+        "material": "rock",
+        "role": "slide",
+        "hold_during_turn_on": True,
+        "fill": {"polygon": slide_poly, "radius": 6.0, "packing": "hex", "angle": -30.0},
+    }
+    # The water fills the rest: around the slide (a concave polygon), over the slope and bed.
+    water_poly = [[0, 150], list(p0), slide_poly[3], slide_poly[2], list(p1), [x1, 0],
+                  [1500, 0], [1500, 200], [0, 200]]  # fmt: skip
+    return scene(
+        "submarine_landslide",
+        "A rock slide on a 30 deg slope entirely under 200 ft of water is released at t = 0 and "
+        "runs out onto the bed: the wave it makes on the surface above.",
+        [water(water_poly), slide], els,
+        [{"kind": "release", "bodies": ["slide"]}],
+        30.0,
+        {"gauges": {"x": [100, 500, 1000]},
+         "runup": [{"name": "right", "elements": ["right_wall"]}]},
+        {"xmin": -300, "xmax": 1800, "ymin": -200, "ymax": 1000, "on_exit": "remove"},
+        materials={"water": WATER, "rock": ROCK, "base": CONCRETE},
+    )  # fmt: skip
+
+
+if __name__ == "__main__":
+    for make in (fault_offset, tectonic_tilt, earthquake_reservoir, meteor_impact, breakwater,
+                 submarine_landslide):  # fmt: skip
+        sc = make()
+        (HERE / f"{sc['name']}.json").write_text(json.dumps(sc, indent=1) + "\n")
+        print(sc["name"])
