@@ -54,8 +54,9 @@ def _candidates(s: Stepper, elements: np.ndarray, water_only: bool) -> tuple[np.
 
 
 class RunupRecorder:
-    """Highest water contact on the shore elements above still water, and how far beyond the
-    initial shoreline it reaches horizontally (in the shore's direction)."""
+    """Highest water contact on the shore elements above still water (the contact point on a
+    slope, the top of the water against a vertical face), and how far beyond the initial
+    shoreline it reaches horizontally (in the shore's direction)."""
 
     def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
         self.name = spec.name
@@ -93,7 +94,13 @@ class RunupRecorder:
             return np.zeros(0), np.zeros(0)
         gap, qx, qy = element_gaps(s.x, s.y, s.r, ci, ce, s.corners)
         wet = gap < WET_GAP * s.r[ci]
-        return qx[wet], qy[wet]
+        ci, qx, qy = ci[wet], qx[wet], qy[wet]
+        # The water's elevation where it touches the shore: the contact point on a gentle
+        # slope, rising to the disc's top against a steep face: q_y + r (1 - n_y), n the
+        # contact normal (element -> disc).
+        dist = np.hypot(s.x[ci] - qx, s.y[ci] - qy)
+        ny = np.where(dist > 0, (s.y[ci] - qy) / np.maximum(dist, 1e-300), 1.0)
+        return qx, qy + s.r[ci] * (1.0 - ny)
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         qx, qy = self._wet_points(s)
