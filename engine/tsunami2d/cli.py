@@ -51,6 +51,14 @@ def _nominal() -> float:
     return NOMINAL_RATE
 
 
+def _t(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f} s"
+
+
+def _ratio(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
 def _summary_lines(summary: Any, units: str) -> list[str]:
     from .units import from_si, symbol
 
@@ -88,6 +96,15 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
                 f"{rec['time_of_peak_horizontal_force']:.2f} s; first loaded at t = "
                 f"{rec['time_of_first_load']:.2f} s"
             )
+            d = rec.get("design_check")
+            if d and "min_sliding_factor" in d:
+                lines.append(
+                    f"  design check    sliding FS min {d['min_sliding_factor']:.3g} at t = "
+                    f"{_t(d['time_of_min_sliding_factor'])}; overturning FS min "
+                    f"{d['min_overturning_factor']:.3g} at t = "
+                    f"{_t(d['time_of_min_overturning_factor'])}; peak push "
+                    f"{_ratio(d.get('ratio_peak_to_hydrostatic'))} x hydrostatic (check aid)"
+                )
         elif key == "energy" and rec:
             lines.append(
                 f"energy balance    max error {100 * rec['max_balance_error_fraction']:.3g} % "

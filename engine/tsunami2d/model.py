@@ -61,6 +61,8 @@ class Model:
     gravity: float
     thickness: float
     bodies_of_role: dict[str, list[int]] = field(default_factory=dict)
+    element_unit_weight: F64 = field(default_factory=lambda: np.zeros(0))  # N/m^3
+    body_density: list[float] = field(default_factory=list)  # kg/m^3
 
     @property
     def n_discs(self) -> int:
@@ -207,6 +209,8 @@ def build_model(scene: Scene) -> Model:
         gravity=g,
         thickness=scene.thickness,
         bodies_of_role=by_role,
+        element_unit_weight=rho[emat] * g if emat.size else np.zeros(0),
+        body_density=[float(rho[mat_names.index(b.material)]) for b in scene.bodies],
     )
 
 

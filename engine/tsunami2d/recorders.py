@@ -15,6 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .contacts import element_gaps
+from .design_check import design_check
 from .geometry import polygon_area
 from .results import ResultWriter
 from .scene.schema import Scene
@@ -222,10 +223,30 @@ class WallRecorder:
             away = np.argmin(low @ self.normal)
             self.point = low[away]
         self.width = s.model.thickness
+        self.spec = spec
+        self.heel = self.point.copy()
+        # The element as a gravity structure: its own weight per unit width (gamma A) unless
+        # stated, acting at its centroid; base width = its horizontal extent.
+        cc = np.vstack([c, c[:1]])
+        cross = cc[:-1, 0] * cc[1:, 1] - cc[1:, 0] * cc[:-1, 1]
+        area = 0.5 * float(cross.sum())
+        self.centroid = np.array([
+            float(np.sum((cc[:-1, 0] + cc[1:, 0]) * cross)) / (6 * area),
+            float(np.sum((cc[:-1, 1] + cc[1:, 1]) * cross)) / (6 * area),
+        ])  # fmt: skip
+        unit_weight = s.model.element_unit_weight[self.e]
+        self.weight = float(spec.weight) if spec.weight is not None else unit_weight * area
+        self.base_width = float(np.ptp(c[:, 0]))
+        self.edges = np.linspace(c[:, 1].min(), c[:, 1].max(), spec.pressure_bins + 1)
+        self.ymin = float(c[:, 1].min())
+        self.max_depth = 0.0
+        self.water_density = 1000.0  # kg/m^3, set by build_recorders from the water's material
+        self.gravity = s.model.gravity
         self.t: list[float] = []
         self.f: list[tuple[float, float]] = []
         self.fnt: list[tuple[float, float]] = []
         self.m: list[float] = []
+        self.p: list[np.ndarray] = []
         self.ts = None
         if writer is not None:
             base = f"observables/walls/{self.name}"
@@ -233,10 +254,14 @@ class WallRecorder:
                 writer.time_series(f"{base}/force", unit="N/m", value_shape=(2,)),
                 writer.time_series(f"{base}/force_nt", unit="N/m", value_shape=(2,)),
                 writer.time_series(f"{base}/moment", unit="N m/m"),
+                writer.time_series(
+                    f"{base}/pressure", unit="N/m", value_shape=(spec.pressure_bins,)
+                ),  # fmt: skip
             )
             writer.set_attrs(
-                base, moment_point=self.point.tolist(), face_normal=self.normal.tolist()
-            )
+                base, moment_point=self.point.tolist(), face_normal=self.normal.tolist(),
+                pressure_bin_edges=self.edges.tolist(),
+            )  # fmt: skip
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         k = np.flatnonzero(s.cand.elem == self.e)
@@ -249,14 +274,26 @@ class WallRecorder:
         n = self.normal
         fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
         ft = Fx * -n[1] + Fy * n[0]
+        # Force per height bin of the face (the normal push of each contact), per unit width.
+        push = -(fx * n[0] + fy * n[1]) / self.width
+        p = np.histogram(s.eqy[k], bins=self.edges, weights=push)[0]
+        loaded = k[(fx != 0) | (fy != 0)]
+        if loaded.size:
+            ci = np.searchsorted(s.cand.start, loaded, side="right") - 1
+            water = ci[s.role[ci] == WATER]
+            if water.size:
+                top = float(np.max(s.y[water] + s.r[water])) - self.ymin
+                self.max_depth = max(self.max_depth, top)
         self.t.append(t)
         self.f.append((Fx, Fy))
         self.fnt.append((fn, ft))
         self.m.append(M)
+        self.p.append(p)
         if self.ts is not None:
             self.ts[0].append(step, t, np.array([Fx, Fy]))
             self.ts[1].append(step, t, np.array([fn, ft]))
             self.ts[2].append(step, t, M)
+            self.ts[3].append(step, t, p)
 
     def summary(self) -> dict[str, Any]:
         if not self.t:
@@ -278,7 +315,22 @@ class WallRecorder:
             "time_of_first_load": float(t[np.argmax(fn > 0)]) if (fn > 0).any() else math.nan,
             "moment_point": self.point.tolist(),
             "face_normal": self.normal.tolist(),
+            "max_depth_at_face": self.max_depth,
+            "design_check": self._design(t) if self.spec.design_check else None,
         }
+
+    def _design(self, t: np.ndarray) -> dict[str, Any] | None:
+        try:
+            return design_check(
+                t, np.asarray(self.f), np.asarray(self.m), heel=self.heel,
+                face_normal=self.normal, weight=self.weight, centroid=self.centroid,
+                base_friction=self.spec.base_friction, base_width=self.base_width,
+                moment_point=self.point, pressure=np.asarray(self.p), bin_edges=self.edges,
+                water_density=self.water_density, gravity=self.gravity,
+                max_depth=self.max_depth,
+            )  # fmt: skip
+        except ValueError as exc:  # e.g. a face that is not upright: no gravity-wall check
+            return {"skipped": str(exc)}
 
 
 class EnergyRecorder:
@@ -376,8 +428,13 @@ def build_recorders(
         if not math.isfinite(swl):
             swl = still_water_level(s)
         recs["gauges"] = GaugeRecorder(o.gauges, s, swl, writer)
+    water_density = next(
+        (s.model.body_density[b] for b in range(len(s.model.body_names))
+         if scene.bodies[b].role == "water"), 1000.0)  # fmt: skip
     for w in o.walls:
-        recs[f"walls/{w.element}"] = WallRecorder(w, s, writer)
+        rec = WallRecorder(w, s, writer)
+        rec.water_density, rec.gravity = water_density, s.model.gravity
+        recs[f"walls/{w.element}"] = rec
     if o.energy:
         recs["energy"] = EnergyRecorder(s, writer)
     frames = FrameRecorder(o.frames, s, writer) if o.frames is not None else None

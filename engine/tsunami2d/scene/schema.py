@@ -269,6 +269,18 @@ class Wall(_Model):
     face_normal: tuple[float, float] | None = Field(
         None, description="Outward normal of the loaded face (default: faces the water)."
     )
+    design_check: bool = Field(
+        True, description="Sliding and overturning check of the element as a gravity structure."
+    )
+    weight: Annotated[float | None, Field(gt=0), Dim("force_per_width")] = Field(
+        None, description="Weight per unit width (N/m or lbf/ft); default: the element's own."
+    )
+    base_friction: Annotated[float, Field(ge=0)] = Field(
+        0.6, description="Friction coefficient of the base (0.6: concrete on rubble, Goda)."
+    )
+    pressure_bins: Annotated[int, Field(ge=1, le=200)] = Field(
+        20, description="Height bins of the face for the pressure distribution."
+    )
 
 
 class Gauges(_Model):
