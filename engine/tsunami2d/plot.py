@@ -103,6 +103,9 @@ def plot_result(
         save(_runup(Figure, result, disp), "runup.png")
     if result.walls:
         save(_walls(Figure, result, disp), "wall_forces.png")
+        checks = _design_checks(result)
+        if checks:
+            save(_pressure(Figure, checks, disp), "wall_pressure.png")
     if result.gauges is not None and len(result.gauges.time) > 0:
         save(_gauges(Figure, result, disp), "gauges.png")
     if result.energy is not None and len(result.energy.time) > 0:
@@ -330,6 +333,37 @@ def _walls(figure_cls: type[Figure], result: Result, disp: _Display) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.axhline(0.0, color="0.5", linewidth=0.6)
         ax.legend(fontsize=8)
+    return fig
+
+
+def _design_checks(result: Result) -> dict[str, dict[str, Any]]:
+    """Per wall, the design-check pressure profile at its critical instant (from the run's
+    summary), where one was computed."""
+    recs = result.summary.get("recorders", {}) if isinstance(result.summary, dict) else {}
+    out = {}
+    for key, rec in recs.items():
+        if not key.startswith("walls/") or not isinstance(rec, dict):
+            continue
+        d = rec.get("design_check") or {}
+        p = d.get("pressure_at_critical_sliding") if isinstance(d, dict) else None
+        if p and p.get("pressure"):
+            out[key.split("/", 1)[1]] = p
+    return out
+
+
+def _pressure(figure_cls: type[Figure], checks: dict[str, dict[str, Any]],
+              disp: _Display) -> Figure:  # fmt: skip
+    """Pressure on each wall's face by height at the critical instant of the sliding check."""
+    fig = figure_cls(figsize=(4.5 * len(checks), 5), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(checks)))
+    for ax, (name, p) in zip(axes, sorted(checks.items()), strict=True):
+        edges = np.asarray(p["bin_edges"], dtype=float) * disp.length
+        pressure = np.asarray(p["pressure"], dtype=float) * disp.force / disp.length
+        ax.barh(edges[:-1], pressure, height=np.diff(edges), align="edge", color="C0")
+        ax.set_ylabel(f"elevation ({disp.length_unit})")
+        ax.set_xlabel(f"pressure ({'psf' if disp.length_unit == 'ft' else 'Pa'})")
+        ax.set_title(f"{name}: t = {float(p['time']):.3g} s ({p['instant']})", fontsize=9)
+        ax.grid(True, alpha=0.3)
     return fig
 
 
