@@ -7,11 +7,12 @@ costs nothing):
   called at that instant once its forces are evaluated: it takes effect from the next kick (a
   disturbance at t = 0 from the first). Velocity impulses book the kinetic energy they add as
   input work.
-- kinematics (tectonic tilt, fault offset, prescribed motion histories of elements; base
-  shaking) — compiled once into tables the step loop interpolates every step:
-  per moving element rows (t, dx, dy, theta, vx, vy, omega), the translation applied first and
-  the turn about the element's pivot after; base shaking rows (t, ax, ay), acting as the body
-  force -m a(t) in the frame of the base.
+- kinematics (tectonic tilt, fault offset, prescribed translation and rotation histories of
+  elements: piston and flap wave-makers, shaken structures; base shaking) — compiled once
+  into tables the step loop interpolates every step: per moving element rows (t, dx, dy,
+  theta, vx, vy, omega), the translation applied first and the turn about the element's pivot
+  after; base shaking rows (t, ax, ay), acting as the body force -m a(t) in the frame of the
+  base.
 Tables are SI and interpolated linearly, held constant outside their time range.
 """
 
@@ -24,7 +25,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .scene.schema import Burst, Fault, Impact, Motion, Release, Scene, Tilt
+from .scene.schema import Burst, Fault, Impact, Motion, Release, Rotation, Scene, Tilt
 from .stepper import Stepper
 
 F64 = NDArray[np.float64]
@@ -195,6 +196,19 @@ def build_kinematics(scene: Scene, element_names: list[str], roles: list[str],
                 sources.setdefault(element_names.index(n), []).append(
                     (t, dx, dy, zero, vx, vy, zero)
                 )
+        elif isinstance(d, Rotation):
+            rows = np.asarray(d.table, dtype=float)
+            t = rows[:, 0]
+            theta = np.radians(rows[:, 1])
+            omega = np.gradient(theta, t)
+            zero = np.zeros_like(t)
+            for n in d.elements:
+                e = element_names.index(n)
+                if e in pivot_of and pivot_of[e] != (d.pivot[0], d.pivot[1]):
+                    raise ValueError(f"element {n!r} turns about two pivots; give one")
+                pivot_of[e] = (d.pivot[0], d.pivot[1])
+                pivot[e] = d.pivot
+                sources.setdefault(e, []).append((t, zero, zero, theta, zero, zero, omega))
         elif d.kind == "base_acceleration":
             assert d.table is not None
             base = np.asarray(d.table, dtype=float)

@@ -158,7 +158,7 @@ def make_plan(scene: Scene) -> Plan:
         )
     )
     kinds = [d.kind for d in scene.disturbances]
-    moving = [k for k in kinds if k in ("tilt", "fault", "motion")]
+    moving = [k for k in kinds if k in ("tilt", "fault", "motion", "rotation")]
     t.append(
         Term(
             "moving_elements",

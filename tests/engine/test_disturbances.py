@@ -268,3 +268,20 @@ def test_settled_basin_load_on_a_wall(packing: str, p: float, low: float, high: 
     assert 0.0 < d["min_sliding_factor"] < math.inf
     ratio_mean = rec["peak_normal_force"] / d["hydrostatic_force"]
     assert ratio_mean < high * 1.2  # the peak of a settled basin is its mean (damped)
+
+
+def test_flap_rotation_history(tmp_path: pathlib.Path) -> None:
+    """A flap (the wall) hinged at its foot (2, 0) turns by the tabulated angle: at every frame
+    its corners are the reference corners turned by angle(t) about the hinge (1e-12 m)."""
+    table = [[0.0, 0.0], [0.5, -5.0], [1.0, 0.0]]
+    d = scene([{"kind": "rotation", "elements": ["wall"], "pivot": [2.0, 0.0], "table": table}])
+    r = frames(d, tmp_path)
+    c0 = np.asarray(WALL) - [2.0, 0.0]
+    for t, corners in zip(r.frames.time, r.frames.element_corners, strict=True):
+        a = math.radians(np.interp(t, [0.0, 0.5, 1.0], [0.0, -5.0, 0.0]))
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        want = c0 @ rot.T + [2.0, 0.0]
+        got = corners[1]
+        # Corner order may differ (stored counter-clockwise): compare as sets of points.
+        d2 = ((got[:, None, :] - want[None, :, :]) ** 2).sum(-1)
+        assert np.all(d2.min(axis=1) < 1e-24)

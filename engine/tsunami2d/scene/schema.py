@@ -362,6 +362,22 @@ class Motion(_Model):
         return self
 
 
+class Rotation(_Model):
+    """Prescribed rotation history of elements about a pivot (a flap wave-maker, a hinged
+    gate): rows [t, angle] (s, degrees counter-clockwise), interpolated linearly."""
+
+    kind: Literal["rotation"]
+    elements: list[str] = Field(min_length=1)
+    pivot: Annotated[Point, Dim("length")]
+    table: list[tuple[float, float]] = Field(min_length=2)
+
+    @field_validator("table")
+    @classmethod
+    def _increasing(cls, rows: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        check_history([(t, a, 0.0) for t, a in rows])
+        return rows
+
+
 class BaseShaking(_Model):
     """Base acceleration of the whole model (earthquake): rows [t, ax, ay], as ``table`` or
     ``csv``. The analysis runs in the frame of the base, where it is a body force -m a(t)."""
@@ -420,7 +436,8 @@ def check_history(rows: list[tuple[float, float, float]]) -> None:
 
 
 Disturbance = Annotated[
-    Release | Tilt | Fault | Motion | BaseShaking | Impact | Burst, Field(discriminator="kind")
+    Release | Tilt | Fault | Motion | Rotation | BaseShaking | Impact | Burst,
+    Field(discriminator="kind"),
 ]
 
 

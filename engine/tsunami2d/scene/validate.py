@@ -84,7 +84,7 @@ def check_scene(scene: Scene) -> Scene:
                         "to release; set its hold_during_turn_on to true",
                         name,
                     )
-        if d.kind in ("tilt", "fault", "motion"):
+        if d.kind in ("tilt", "fault", "motion", "rotation"):
             for k, name in enumerate(d.elements or []):
                 need_element(("disturbances", i, "elements", k), name)
         if d.kind == "impact" and d.body not in body_names:
