@@ -197,9 +197,9 @@ def build_kinematics(scene: Scene, element_names: list[str], roles: list[str],
                     (t, dx, dy, zero, vx, vy, zero)
                 )
         elif isinstance(d, Rotation):
-            rows = np.asarray(d.table, dtype=float)
-            t = rows[:, 0]
-            theta = np.radians(rows[:, 1])
+            angles = np.asarray(d.table, dtype=float)
+            t = angles[:, 0]
+            theta = np.radians(angles[:, 1])
             omega = np.gradient(theta, t)
             zero = np.zeros_like(t)
             for n in d.elements:
