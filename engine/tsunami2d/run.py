@@ -174,8 +174,42 @@ def time_step(si: Scene, model: Model) -> tuple[float, float]:
     rc = si.run
     if rc.time_step != "auto":
         return float(rc.time_step), dtc
+    # Kinematic limit: nothing the scene sets moving may travel more than KINEMATIC_FRACTION
+    # of the smallest radius in one step (a fast impactor would otherwise tunnel).
+    dt = rc.safety_factor * dtc
+    v = prescribed_speed(si, model)
+    if v > 0:
+        dt = min(dt, KINEMATIC_FRACTION * float(model.r.min()) / v)
     interval = si.outputs.sample_interval
-    return interval / math.ceil(interval / (rc.safety_factor * dtc)), dtc
+    return interval / math.ceil(interval / dt), dtc
+
+
+#: Largest travel per step, as a fraction of the smallest radius, of what a scene sets moving.
+KINEMATIC_FRACTION = 0.05
+
+
+def prescribed_speed(si: Scene, model: Model) -> float:
+    """The largest speed (m/s) a scene prescribes: impacts, bursts, element motion (with the
+    rotation's speed at the elements' far corners) and base shaking (from its velocity)."""
+    from .disturbances import build_kinematics, history
+
+    speeds = [0.0]
+    for d in si.disturbances:
+        if d.kind == "impact":
+            speeds.append(math.hypot(*d.velocity) + abs(d.spin) * float(model.r.max()) * 10)
+        elif d.kind == "burst":
+            speeds.append(d.velocity)
+    centres = model.corners.mean(axis=1) if model.n_elements else np.zeros((0, 2))
+    kin = build_kinematics(si, model.element_names, [e.role for e in si.elements], centres)
+    if kin is not None:
+        tab = kin.table
+        if kin.elements.size:
+            reach = float(np.ptp(model.corners.reshape(-1, 2), axis=0).max())
+            speeds.append(float(np.max(np.hypot(tab[:, 4], tab[:, 5]) + np.abs(tab[:, 6]) * reach)))
+        if kin.base is not None:
+            _t, _dx, _dy, vx, vy = history(kin.base, "acceleration")
+            speeds.append(float(np.max(np.hypot(vx, vy))))
+    return max(speeds)
 
 
 @dataclass

@@ -285,3 +285,13 @@ def test_flap_rotation_history(tmp_path: pathlib.Path) -> None:
         # Corner order may differ (stored counter-clockwise): compare as sets of points.
         d2 = ((got[:, None, :] - want[None, :, :]) ** 2).sum(-1)
         assert np.all(d2.min(axis=1) < 1e-24)
+
+
+def test_fast_impactor_shortens_the_auto_time_step() -> None:
+    """A 300 ft/s impactor: the automatic step keeps its travel per step within 5 % of the
+    smallest radius (the kinematic limit), below the contact-based step."""
+    est = tsunami2d.estimate(str(EXAMPLES / "meteor_impact.json"))
+    speed = math.hypot(212.0, 212.0) * 0.3048  # m/s
+    r_min = 5.0 * 0.3048
+    assert est.dt * speed <= 0.05 * r_min * (1 + 1e-12)
+    assert est.dt < 0.2 * est.dt_critical
