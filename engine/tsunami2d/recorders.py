@@ -361,6 +361,17 @@ class EnergyRecorder:
             for ts, v in zip(self.ts, row, strict=True):
                 ts.append(step, t, v)
 
+    def growth(self) -> float:
+        """Latest (total + dissipated - input) minus its initial value, as a fraction of the
+        larger of the initial potential energy and the work put in so far: energy the
+        numerics created (positive) or lost."""
+        if not self.rows:
+            return 0.0
+        first, last = self.rows[0], self.rows[-1]
+        total = last[0] + last[1] + last[2] + last[3] - last[4]
+        total0 = first[0] + first[1] + first[2] + first[3] - first[4]
+        return (total - total0) / max(abs(first[1]), abs(last[4]), 1e-300)
+
     def summary(self) -> dict[str, Any]:
         if not self.rows:
             return {}

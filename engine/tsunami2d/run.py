@@ -34,6 +34,9 @@ from .stepper import Phase, Stepper, warm_up
 
 #: The watchdog stops a run when an overlap exceeds this fraction of the smaller radius.
 MAX_OVERLAP = 0.5
+#: With the energy budget recorded, the run stops when the books gain this fraction of the
+#: initial potential energy (the seed case stays within 0.2 %).
+MAX_ENERGY_GROWTH = 0.05
 #: Steps per turn-on chunk (energy ratio and overlap are checked between chunks).
 TURN_ON_CHUNK = 50
 
@@ -487,6 +490,18 @@ def _dynamic(
         _watchdog(s, domain, t, "dynamic", remove)
         act(n)
         record(n)
+        energy = recs.get("energy")
+        if energy is not None and energy.growth() > MAX_ENERGY_GROWTH:
+            raise NumericalInstability(
+                f"the energy books grew by {100 * energy.growth():.3g} % (of the initial "
+                f"potential energy or the work put in) by t = {t:.4g} s (limit "
+                f"{100 * MAX_ENERGY_GROWTH:g} %): the integration is creating energy; "
+                f"time step {dt:.4g} s",
+                {"phase": "dynamic", "time": t, "step": n, "time_step": dt,
+                 "quantity": "energy growth / initial potential energy",
+                 "value": energy.growth(), "limit": MAX_ENERGY_GROWTH, "zones": [],
+                 "fix": "reduce the time step (run.safety_factor)"},
+            )  # fmt: skip
         now = time.perf_counter()
         if progress is not None and (now - last_report > 0.1 or n >= n_total):
             last_report = now

@@ -295,3 +295,20 @@ def test_fast_impactor_shortens_the_auto_time_step() -> None:
     r_min = 5.0 * 0.3048
     assert est.dt * speed <= 0.05 * r_min * (1 + 1e-12)
     assert est.dt < 0.2 * est.dt_critical
+
+
+def test_energy_watchdog_stops_a_run_that_creates_energy() -> None:
+    """A disc resting on a floor, stepped at 1.1x the leapfrog stability limit of its contact
+    (omega dt = 2.2 > 2): its bounce grows exponentially. With the energy budget recorded the
+    run stops with a diagnosis naming the energy growth long before the overlap (~2 % of r
+    when the books are 5 % up) could trip the overlap check."""
+    d = scene([], outputs={"sample_interval": 0.01, "energy": True})
+    d["elements"] = d["elements"][:1]
+    m = 1000.0 * math.pi * 0.1**2
+    k = 0.5 * 1e6  # two coatings of 1e6 N/m in series
+    d["run"]["time_step"] = 2.2 / math.sqrt(k / m)
+    d["run"]["duration"] = 5.0
+    with pytest.raises(tsunami2d.NumericalInstability) as e:
+        tsunami2d.simulate(d)
+    assert e.value.report["quantity"].startswith("energy growth")
+    assert "time step" in str(e.value) and e.value.report["fix"]
