@@ -105,7 +105,10 @@ def _watchdog(
     t: float,
     phase: str,
     remove: bool = False,
+    limit: float = MAX_OVERLAP,
 ) -> None:
+    """Stop the run with a diagnosis on non-finite values, overlaps above ``limit`` (fraction
+    of the radius), tunnelling into elements, or discs leaving the domain."""
     bad = finite_check(s.x, s.y, s.vx, s.vy)
     base = {"phase": phase, "time": t, "step": s.step, "time_step": s.dt}
     if bad >= 0:
@@ -119,31 +122,31 @@ def _watchdog(
             },
         )
     ratio, gi, gj = s.max_overlap()
-    if ratio > MAX_OVERLAP:
+    if ratio > limit:
         raise NumericalInstability(
             f"overlap of discs {gi} and {gj} reached {ratio:.3g} of the smaller radius at "
-            f"t = {t:.4g} s (limit {MAX_OVERLAP}); time step {s.dt:.4g} s",
+            f"t = {t:.4g} s (limit {limit:.3g}); time step {s.dt:.4g} s",
             {
                 **base,
                 "quantity": "overlap / radius",
                 "value": ratio,
-                "limit": MAX_OVERLAP,
+                "limit": limit,
                 "zones": [gi, gj],
                 "fix": "reduce the time step (run.safety_factor) or stiffen the materials",
             },
         )
     ratio, gi, e = s.max_element_overlap()
-    if ratio > MAX_OVERLAP:
+    if ratio > limit:
         name = s.model.element_names[e]
         raise NumericalInstability(
             f"disc {gi} overlaps element {name!r} by {ratio:.3g} of its radius at t = {t:.4g} s "
-            f"(limit {MAX_OVERLAP}{'; its centre is inside: tunnelling' if ratio > 1 else ''}); "
+            f"(limit {limit:.3g}{'; its centre is inside: tunnelling' if ratio > 1 else ''}); "
             f"time step {s.dt:.4g} s",
             {
                 **base,
                 "quantity": "disc-element overlap / radius",
                 "value": ratio,
-                "limit": MAX_OVERLAP,
+                "limit": limit,
                 "zones": [gi],
                 "elements": [name],
                 "fix": "reduce the time step (run.safety_factor), stiffen the element's "
@@ -373,6 +376,9 @@ def _turn_on(
         return 1, s.dt, False
     y0 = float((s.y - s.r).min())
     n_max = max(1, int(math.ceil(to.max_time / s.dt)))
+    # A scene generated or given with overlaps is relaxed here: the watchdog only stops a
+    # turn-on whose overlaps grow beyond those it started with.
+    limit = max(MAX_OVERLAP, 1.1 * s.max_overlap()[0], 1.1 * s.max_element_overlap()[0])
     steps = 0
     ratio = math.inf
     ratio0 = math.nan
@@ -383,7 +389,7 @@ def _turn_on(
         s.advance(k, stop_before_drift=True)
         steps += k
         t = steps * s.dt
-        _watchdog(s, domain, t, "turn-on")
+        _watchdog(s, domain, t, "turn-on", limit=limit)
         free = s.free.astype(bool)
         ke = s.kinetic_energy()
         pe = float(np.sum((s.y[free] - y0) / s.inv_m[free]) * s.model.gravity)
