@@ -2,11 +2,11 @@
 
 Contract: two kinds, each built only when the scene lists it (a disturbance that is absent
 costs nothing):
-- events (release of held bodies, impact, burst) — objects with ``event_steps(dt)``, the step
-  indices at which they act (the run loop ends a chunk there), and ``apply(stepper, step, dt)``,
-  called at that instant once its forces are evaluated: it takes effect from the next kick (a
-  disturbance at t = 0 from the first). Velocity impulses book the kinetic energy they add as
-  input work.
+- events (release of held bodies, impact, burst, fixed or zero acceleration of a body) —
+  objects with ``event_steps(dt)``, the step indices at which they act (the run loop ends a
+  chunk there), and ``apply(stepper, step, dt)``, called at that instant once its forces are
+  evaluated: it takes effect from the next kick (a disturbance at t = 0 from the first).
+  Velocity impulses book the kinetic energy they add as input work.
 - kinematics (tectonic tilt, fault offset, prescribed translation and rotation histories of
   elements: piston and flap wave-makers, shaken structures; base shaking) — compiled once
   into tables the step loop interpolates every step: per moving element rows (t, dx, dy,
@@ -25,7 +25,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .scene.schema import Burst, Fault, Impact, Motion, Release, Rotation, Scene, Tilt
+from .scene.schema import BodyMotion, Burst, Fault, Impact, Motion, Release, Rotation, Scene, Tilt
 from .stepper import Stepper
 
 F64 = NDArray[np.float64]
@@ -95,6 +95,28 @@ class BurstImpulse:
         s.impulse(mask, speed * dx[mask] / d_in, speed * dy[mask] / d_in, None)
 
 
+class PrescribeBody:
+    """A body follows a fixed (or zero) acceleration between two times."""
+
+    def __init__(self, spec: BodyMotion, body_names: list[str]) -> None:
+        self.spec = spec
+        self.body = body_names.index(spec.body)
+        self._end: int | None = None
+
+    def event_steps(self, dt: float) -> list[int]:
+        steps = [int(round(self.spec.start / dt))]
+        if self.spec.end is not None:
+            self._end = int(round(self.spec.end / dt))
+            steps.append(self._end)
+        return steps
+
+    def apply(self, s: Stepper, step: int, dt: float) -> None:
+        if step == self._end:
+            s.release([self.body])
+        else:
+            s.prescribe(self.body, self.spec.acceleration, self.spec.velocity)
+
+
 def build_events(scene: Scene, body_names: list[str]) -> list[Disturbance]:
     """The event disturbances of an SI scene, in the order given."""
     out: list[Disturbance] = []
@@ -105,6 +127,8 @@ def build_events(scene: Scene, body_names: list[str]) -> list[Disturbance]:
             out.append(ImpactBody(d, body_names))
         elif isinstance(d, Burst):
             out.append(BurstImpulse(d))
+        elif isinstance(d, BodyMotion):
+            out.append(PrescribeBody(d, body_names))
     return out
 
 

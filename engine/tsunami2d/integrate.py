@@ -52,6 +52,8 @@ def gather_kick_drift(
     inv_m,
     inv_i,
     free,
+    kax,
+    kay,
     trow_start,
     tpair,
     pfx,
@@ -110,6 +112,25 @@ def gather_kick_drift(
                 vyp[i] = vy[i]
                 omp[i] = om[i]
             im = inv_m[i]
+            if free[i] == 2:
+                # Prescribed acceleration (fixed or zero): the disc ignores its forces; what
+                # drives it does work m a - F_contact - m g on it, booked as input.
+                vxo = vx[i]
+                vyo = vy[i]
+                vx[i] += kax[i] * dt
+                vy[i] += kay[i] * dt
+                if track:
+                    vmx = 0.5 * (vxo + vx[i])
+                    vmy = 0.5 * (vyo + vy[i])
+                    work[i] += ((kax[i] - gx) / im - fxi) * vmx * dt
+                    work[i] += ((kay[i] - gy) / im - fyi) * vmy * dt
+                if drift:
+                    x[i] += vx[i] * dt
+                    y[i] += vy[i] * dt
+                    d2 = (x[i] - x_ref[i]) ** 2 + (y[i] - y_ref[i]) ** 2
+                    if d2 > dmax:
+                        dmax = d2
+                continue
             # Gravity, plus the inertial force of base shaking in the base frame.
             fxi += gx / im
             fyi += gy / im
@@ -208,6 +229,8 @@ def run_steps(
     inv_i,
     mat,
     free,
+    kax,
+    kay,
     row_start,
     pair_j,
     trow_start,
@@ -376,6 +399,8 @@ def run_steps(
             inv_m,
             inv_i,
             free,
+            kax,
+            kay,
             trow_start,
             tpair,
             pfx,

@@ -176,7 +176,7 @@ def make_plan(scene: Scene) -> Plan:
             "base acceleration history given" if base else "no seismic input: no base-motion term",
         )
     )
-    kicks = [k for k in kinds if k in ("impact", "burst")]
+    kicks = [k for k in kinds if k in ("impact", "burst", "body_motion")]
     t.append(
         Term(
             "velocity_impulses",

@@ -53,6 +53,8 @@ class Stepper:
         "gid",
         "role",
         "body",
+        "kax",
+        "kay",
         "diss",
         "work",
         "fx",
@@ -82,6 +84,9 @@ class Stepper:
         self.body = model.body.copy()
         self.diss = np.zeros(n)
         self.work = np.zeros(n)
+        # Prescribed accelerations of discs under a body_motion (free = 2), m/s^2.
+        self.kax = np.zeros(n)
+        self.kay = np.zeros(n)
         self.fx = np.zeros(n)
         self.fy = np.zeros(n)
         self.tq = np.zeros(n)
@@ -313,6 +318,8 @@ class Stepper:
             self.inv_m,
             self.inv_i,
             self.free,
+            self.kax,
+            self.kay,
             self.pairs.trow_start,
             self.pairs.tpair,
             self.pfx,
@@ -379,7 +386,8 @@ class Stepper:
             done, self.drift_pending, stale = integrate.run_steps(
                 remaining, stop_before_drift, self.drift_pending, self.skin, self.nchunks,
                 self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
-                self.inv_i, self.mat, self.free, self.pairs.row_start, self.pairs.pair_j,
+                self.inv_i, self.mat, self.free, self.kax, self.kay, self.pairs.row_start,
+                self.pairs.pair_j,
                 self.pairs.trow_start, self.pairs.tpair, self.hist, self.pfx, self.pfy,
                 self.pft, self.fx, self.fy, self.tq, self.diss, self.work, self.cand.start,
                 self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
@@ -521,6 +529,17 @@ class Stepper:
             self.om[turn] = spin
             ke1 += 0.5 * float(np.sum(spin**2 / self.inv_i[turn]))
         self.work[idx[0]] += ke1 - ke0
+
+    def prescribe(self, body: int, acceleration: tuple[float, float],
+                  velocity: tuple[float, float] | None) -> None:  # fmt: skip
+        """The discs of ``body`` follow a fixed acceleration (m/s^2; zero: constant velocity)
+        from now on, whatever their contacts; ``velocity`` (m/s) replaces theirs if given."""
+        mask = self.body == body
+        self.free[mask] = 2
+        self.kax[mask] = acceleration[0]
+        self.kay[mask] = acceleration[1]
+        if velocity is not None:
+            self.impulse(mask, velocity[0] - self.vx[mask], velocity[1] - self.vy[mask], 0.0)
 
     def release(self, body_ids: list[int]) -> None:
         """Set the discs of these bodies free (they integrate from the next step)."""

@@ -312,3 +312,28 @@ def test_energy_watchdog_stops_a_run_that_creates_energy() -> None:
         tsunami2d.simulate(d)
     assert e.value.report["quantity"].startswith("energy growth")
     assert "time step" in str(e.value) and e.value.report["fix"]
+
+
+def test_body_with_fixed_acceleration_pushes_what_it_touches(tmp_path: pathlib.Path) -> None:
+    """A plate of discs given a fixed acceleration (2, 0) m/s^2 from rest at t = 0.2 s, until
+    t = 0.6 s, with no gravity: its discs follow x = x0 + (t - 0.2)^2 exactly whatever they
+    touch (a free disc ahead of them is pushed), then coast at the 0.8 m/s they reached
+    (zero force); the energy books count the drive's work as input (1 %). The acceleration
+    starts with the kick after the event (first-order start): x lags a dt t / 2 <= 5e-5 m."""
+    d = scene([{"kind": "body_motion", "body": "plate", "acceleration": [2.0, 0.0],
+                "start": 0.2, "end": 0.6}])  # fmt: skip
+    d["bodies"] = [
+        {"name": "plate", "material": "m", "role": "rock", "discs": [[0.0, 0.5, 0.1]]},
+        {"name": "ball", "material": "m", "role": "rock", "discs": [[0.25, 0.5, 0.1]]},
+    ]
+    d["elements"] = []
+    d["run"]["gravity"] = 0.0
+    d["domain"] = {"xmin": -5, "xmax": 5, "ymin": -5, "ymax": 5}
+    r = frames(d, tmp_path)
+    t = r.frames.time
+    x = np.where(t <= 0.2, 0.0, np.where(t <= 0.6, (t - 0.2) ** 2, 0.16 + 0.8 * (t - 0.6)))
+    np.testing.assert_allclose(r.frames.position[:, 0, 0], x, atol=5e-5)
+    assert r.frames.position[-1, 1, 0] > 0.25 + 0.1  # the ball was pushed
+    e = r.energy
+    books = e.kinetic + e.potential + e.elastic + e.dissipated - e.input
+    assert np.max(np.abs(books - books[0])) < 0.01 * max(e.input.max(), 1e-9)

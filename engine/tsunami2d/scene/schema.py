@@ -403,6 +403,22 @@ class Impact(_Model):
     time: Annotated[float, Field(ge=0), Dim("time")] = 0.0
 
 
+class BodyMotion(_Model):
+    """Fixed or zero acceleration of a body's zones (the paper's section 2.1.2 boundary
+    conditions): from ``start`` to ``end`` its discs follow the acceleration whatever their
+    contacts, pushing what they touch (a driven slide, a moving plate); zero acceleration keeps
+    their velocity. Then they move freely again."""
+
+    kind: Literal["body_motion"]
+    body: str
+    acceleration: Annotated[Point, Dim("acceleration")] = (0.0, 0.0)
+    velocity: Annotated[Point | None, Dim("velocity")] = Field(
+        None, description="Velocity given at the start (default: the one it has)."
+    )
+    start: Annotated[float, Field(ge=0), Dim("time")] = 0.0
+    end: Annotated[float | None, Field(gt=0), Dim("time")] = None
+
+
 class Burst(_Model):
     """Underwater explosion or gas-hydrate burst: discs within a circle get a radial velocity
     impulse, largest at the centre and falling linearly to zero at the radius."""
@@ -436,7 +452,7 @@ def check_history(rows: list[tuple[float, float, float]]) -> None:
 
 
 Disturbance = Annotated[
-    Release | Tilt | Fault | Motion | Rotation | BaseShaking | Impact | Burst,
+    Release | Tilt | Fault | Motion | Rotation | BaseShaking | Impact | Burst | BodyMotion,
     Field(discriminator="kind"),
 ]
 

@@ -87,7 +87,13 @@ def check_scene(scene: Scene) -> Scene:
         if d.kind in ("tilt", "fault", "motion", "rotation"):
             for k, name in enumerate(d.elements or []):
                 need_element(("disturbances", i, "elements", k), name)
-        if d.kind == "impact" and d.body not in body_names:
+        if d.kind == "body_motion" and d.end is not None and d.end <= d.start:
+            err.add(
+                ("disturbances", i, "end"),
+                f"end (t = {d.end} s) must come after start (t = {d.start} s)",
+                d.end,
+            )
+        if d.kind in ("impact", "body_motion") and d.body not in body_names:
             err.add(
                 ("disturbances", i, "body"),
                 f"unknown body {d.body!r}; name one of {body_names}",
