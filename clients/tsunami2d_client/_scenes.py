@@ -36,8 +36,32 @@ def load(scene: Any) -> dict[str, Any]:
             raise Tsunami2DError(f"{os.fspath(scene)!r} is not valid JSON: {exc}") from exc
         if not isinstance(data, dict):
             raise Tsunami2DError(f"{os.fspath(scene)!r} holds no JSON object (a scene)")
-        return data
+        return _inline_tables(data, os.path.dirname(os.path.abspath(scene)))
     raise TypeError(f"a scene is a tsunami2d.Scene, a dict or a path, not {type(scene).__name__}")
+
+
+def _inline_tables(data: dict[str, Any], base_dir: str) -> dict[str, Any]:
+    """Histories a scene file names as CSV (relative to the file) are sent inline as
+    ``table``: the service never reads files named in a request."""
+    import csv
+
+    for d in data.get("disturbances") or []:
+        if not isinstance(d, dict) or not isinstance(d.get("csv"), str):
+            continue
+        path = os.path.join(base_dir, d["csv"])
+        try:
+            with open(path, encoding="utf-8", newline="") as fh:
+                rows = []
+                for row in csv.reader(fh):
+                    try:
+                        rows.append([float(v) for v in row])
+                    except ValueError:
+                        continue  # a header or comment line
+        except OSError as exc:
+            raise Tsunami2DError(f"cannot read the history {path!r}: {exc}") from exc
+        d["table"] = rows
+        del d["csv"]
+    return data
 
 
 def _invalid(errors: list[dict[str, Any]], detail: str) -> ValidationFailed:

@@ -162,7 +162,7 @@ def admit(scene_data: Any, settings: Settings) -> Admitted:
             errors=[{"loc": list(SCENE_LOC), "msg": "expected an object", "type": "dict_type"}],
         )
     try:
-        scene = parse_scene(scene_data)
+        scene = parse_scene(scene_data, allow_files=False)  # no path from a request is read
     except ValidationError as exc:
         raise invalid_scene(exc) from None
     if scene.run.duration > settings.max_simulated_time:

@@ -170,3 +170,14 @@ async def test_download_streams_and_retries_a_broken_transfer(
         assert [p.name for p in target.parent.iterdir()] == ["r.h5"]  # no .part left
     finally:
         await mode.close(client)
+
+
+def test_scene_file_histories_are_sent_inline() -> None:
+    """A scene file naming a CSV history (examples/earthquake_reservoir.json) is loaded with
+    the table inline: the service refuses file paths in requests. The CSV has a header line
+    and 1001 rows t = 0 ... 10 s."""
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "earthquake_reservoir.json"
+    data = _scenes.load(path)
+    d = data["disturbances"][0]
+    assert "csv" not in d and len(d["table"]) == 1001
+    assert d["table"][0] == [0.0, 0.0, 0.0] and d["table"][-1][0] == 10.0

@@ -88,6 +88,15 @@ async def test_invalid_scenes_give_422_with_locations(settings: Settings) -> Non
             json={"inputs": {"scene": {"href": "file:///etc/passwd"}}},
         )
         assert r.status_code == 422 and "reference" in r.json()["detail"]
+
+        # A history given as a file path is never read from a request: 422 at its location.
+        bad = box()
+        bad["disturbances"] = [{"kind": "base_acceleration", "csv": "/etc/passwd"}]
+        doc = (await c.post("/processes/tsunami2d/execution", json=execute(bad))).json()
+        assert doc["status"] == 422
+        csv_errors = [e for e in doc["errors"] if e["loc"][-1] == "csv"]
+        assert csv_errors[0]["loc"] == ["inputs", "scene", "disturbances", 0, "csv"]
+        assert "cannot be read" in csv_errors[0]["msg"]  # refused, not opened
         r = await c.post("/processes/other/execution", json=execute(BOX))
         assert r.status_code == 404
         # a qualified input value is accepted
