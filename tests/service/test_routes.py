@@ -252,7 +252,9 @@ async def test_job_lifecycle_results_and_reuse(settings: Settings) -> None:
         info = r.json()
         job = info["jobID"]
         assert r.headers["location"] == f"http://testserver/jobs/{job}"
-        assert info["status"] == "accepted" and info["progress"] == 0
+        # The scheduler may claim the job before the 201 is written: its status then already
+        # says so (the gate still holds it before any step).
+        assert info["status"] in ("accepted", "running") and info["progress"] == 0
         assert info["estimate"]["discs"] > 0
         # claimed but held at the gate: not ready
         await wait_status(c, job, ("running",))
