@@ -13,8 +13,9 @@ normal force as a compressive magnitude fn >= 0, the same law):
   opposite; torques ri fs on i and rj fs on j.
 - Disc-element: n points from the element to the disc. Force on the disc fn n + fs t, torque
   -r fs; the element takes the opposite force at the contact point q.
-Material pair tables are (nm, nm) arrays indexed by the zones' material ids; the plan decides
-whether the frictional (shear) branch and the dashpots run at all.
+Material pair tables are (nm, nm) arrays indexed by the zones' material ids, passed together as
+``laws`` = (kn, ks, mu = tan phi, cohesion, zeta_n, zeta_s, envelope count, envelope sigma,
+envelope tau); the plan decides whether the frictional (shear) branch and the dashpots run.
 """
 
 from __future__ import annotations
@@ -83,15 +84,7 @@ def disc_pairs(
     mat,
     row_start,
     pair_j,
-    kn_t,
-    ks_t,
-    mu_t,
-    coh_t,
-    zn_t,
-    zs_t,
-    env_n,
-    env_sig,
-    env_tau,
+    laws,
     thickness,
     dt,
     frictional,
@@ -108,6 +101,7 @@ def disc_pairs(
 ):
     """Forces of every listed disc pair. Writes the pair force on the first disc (pfx, pfy) and
     the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq)."""
+    kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
     n = x.size
     for i in nb.prange(n):
         fxi = 0.0
@@ -253,15 +247,7 @@ def disc_elements(
     evel,
     eom,
     emat,
-    kn_t,
-    ks_t,
-    mu_t,
-    coh_t,
-    zn_t,
-    zs_t,
-    env_n,
-    env_sig,
-    env_tau,
+    laws,
     thickness,
     dt,
     frictional,
@@ -282,6 +268,7 @@ def disc_elements(
     """Add disc-element contact forces to each disc's sum. With ``store``, keep each contact's
     force on the disc and its point for wall-force recorders. ``work`` accumulates the work
     moving elements do on the disc (J) when ``track``."""
+    kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
     n = x.size
     for i in nb.prange(n):
         k0 = estart[i]

@@ -224,7 +224,6 @@ class Stepper:
     # -- stepping ----------------------------------------------------------------------------
     def forces(self) -> None:
         """Contact forces at the current positions (pair rows and element contacts)."""
-        t = self.t
         p = self.phase
         contacts.disc_pairs(
             self.x,
@@ -237,15 +236,7 @@ class Stepper:
             self.mat,
             self.pairs.row_start,
             self.pairs.pair_j,
-            t.kn,
-            t.ks,
-            t.mu,
-            t.coh,
-            p.zn,
-            p.zs,
-            t.env_n,
-            t.env_sig,
-            t.env_tau,
+            self.laws(),
             self.model.thickness,
             self.dt,
             self.frictional,
@@ -277,15 +268,7 @@ class Stepper:
                 self.evel,
                 self.eom,
                 self.model.emat,
-                t.kn,
-                t.ks,
-                t.mu,
-                t.coh,
-                p.zn,
-                p.zs,
-                t.env_n,
-                t.env_sig,
-                t.env_tau,
+                self.laws(),
                 self.model.thickness,
                 self.dt,
                 self.frictional_e,
@@ -348,6 +331,11 @@ class Stepper:
             self.disp2,
         )
 
+    def laws(self) -> tuple[np.ndarray, ...]:
+        """The contact-law tables the kernels take, with this phase's dashpot ratios."""
+        t, p = self.t, self.phase
+        return (t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig, t.env_tau)
+
     def _body_acceleration(self) -> tuple[float, float]:
         """(gx, gy) at the time of the next force evaluation, m/s^2: gravity, and with base
         shaking the inertial acceleration -a_base(t) of the base frame."""
@@ -379,7 +367,6 @@ class Stepper:
         """Run ``nsteps`` steps. With ``stop_before_drift`` the state afterwards is that of the
         instant t_n = step * dt of the last force evaluation (for recording). The steps run in
         one compiled loop; it returns here only to rebuild the neighbour lists."""
-        t = self.t
         p = self.phase
         remaining = nsteps
         while remaining > 0:
@@ -391,8 +378,8 @@ class Stepper:
                 self.pairs.trow_start, self.pairs.tpair, self.hist, self.pfx, self.pfy,
                 self.pft, self.fx, self.fy, self.tq, self.diss, self.work, self.cand.start,
                 self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
-                self.ehist, self.efx, self.efy, self.eqx, self.eqy, t.kn, t.ks, t.mu, t.coh,
-                p.zn, p.zs, t.env_n, t.env_sig, t.env_tau, self.model.thickness, self.dt,
+                self.ehist, self.efx, self.efy, self.eqx, self.eqy, self.laws(),
+                self.model.thickness, self.dt,
                 self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.corners.shape[0] > 0, self.vxp, self.vyp,
