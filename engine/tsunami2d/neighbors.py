@@ -8,8 +8,8 @@ Contract:
 - :func:`build_element_candidates` lists, per disc, the elements whose expanded box it is in.
 - Discs are re-sorted by cell at each rebuild (:func:`cell_order`): neighbours then sit close in
   memory. The caller permutes its arrays; ``gid`` keeps the original identity.
-- Tangential-spring history follows a contact across rebuilds and re-sorts through the key
-  (smaller gid, larger gid) by a sorted merge (:func:`carry_history`).
+- Tangential-spring history follows a contact across rebuilds and re-sorts: each new pair is
+  looked up in the old list through the permutation (:func:`carry_pair_history`), O(pairs).
 The lists stay valid while the largest displacement since the build is below half the skin.
 """
 
@@ -298,58 +298,6 @@ def build_element_candidates(
         x, y, r, boxes, cstart, citems, g.x0, g.y0, g.size, g.nx, g.ny, counts, start, elem, True
     )
     return ElementCandidates(start, elem)
-
-
-@nb.njit(parallel=True, **_JIT)
-def pair_keys(row_start, pair_j, gid, ngid):
-    """Key (smaller gid, larger gid) of each pair, and +1/-1: is the row owner the smaller?"""
-    n = row_start.size - 1
-    keys = np.empty(pair_j.size, np.int64)
-    sign = np.empty(pair_j.size, np.float64)
-    for i in nb.prange(n):
-        gi = gid[i]
-        for k in range(row_start[i], row_start[i + 1]):
-            gj = gid[pair_j[k]]
-            if gi < gj:
-                keys[k] = gi * ngid + gj
-                sign[k] = 1.0
-            else:
-                keys[k] = gj * ngid + gi
-                sign[k] = -1.0
-    return keys, sign
-
-
-@nb.njit(parallel=True, **_JIT)
-def element_keys(start, elem, gid, nelem):
-    """Key (disc gid, element) of each disc-element candidate."""
-    n = start.size - 1
-    keys = np.empty(elem.size, np.int64)
-    for i in nb.prange(n):
-        for k in range(start[i], start[i + 1]):
-            keys[k] = gid[i] * nelem + elem[k]
-    return keys
-
-
-@nb.njit(**_JIT)
-def _merge(old_sorted_keys, old_values, new_keys, out):
-    pos = np.searchsorted(old_sorted_keys, new_keys)
-    m = old_sorted_keys.size
-    for k in range(new_keys.size):
-        p = pos[k]
-        if p < m and old_sorted_keys[p] == new_keys[k]:
-            out[k] = old_values[p]
-        else:
-            out[k] = 0.0
-
-
-def carry_history(old_keys: I64, old_values: F64, new_keys: I64) -> F64:
-    """Values of ``old_values`` (keyed by ``old_keys``) at ``new_keys``; 0 for new contacts."""
-    out = np.zeros(new_keys.size)
-    if old_keys.size == 0 or new_keys.size == 0:
-        return out
-    order = np.argsort(old_keys, kind="stable")
-    _merge(old_keys[order], old_values[order], new_keys, out)
-    return out
 
 
 @nb.njit(parallel=True, **_JIT)

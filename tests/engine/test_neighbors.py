@@ -116,56 +116,51 @@ def test_build_element_candidates_without_elements() -> None:
     assert cand.start.shape == (51,) and np.all(cand.start == 0) and cand.elem.size == 0
 
 
-def test_carry_history_moves_values_by_key_and_zeroes_new_keys() -> None:
-    """Exact: values are copied, not computed."""
-    old_keys = np.array([50, 20, 90, 70], np.int64)
-    old_values = np.array([5.0, 2.0, -9.0, 7.0])
-    new_keys = np.array([90, 30, 20, 70, 10], np.int64)
-    out = neighbors.carry_history(old_keys, old_values, new_keys)
-    np.testing.assert_array_equal(out, [-9.0, 0.0, 2.0, 7.0, 0.0])
-    assert (
-        neighbors.carry_history(np.zeros(0, np.int64), np.zeros(0), new_keys).tolist() == [0.0] * 5
-    )
-    assert neighbors.carry_history(old_keys, old_values, np.zeros(0, np.int64)).size == 0
-
-
-def test_pair_keys_follow_the_discs_through_a_resort() -> None:
-    """A contact's key (smaller gid, larger gid) does not depend on the order of the arrays, and
-    its sign says whether the row owner is the smaller gid. The stepper stores the shear spring
-    oriented from the row owner; after re-sorting the discs, carry_history on the keys (with
-    the sign applied on both sides, as Stepper._rebuild does) brings each value back to the same
-    two discs, re-oriented to the new row owner (exact)."""
-    skin = 0.003
+def test_shear_history_follows_each_contact_through_a_resort() -> None:
+    """The stepper stores each pair's shear spring oriented from its row owner. After the
+    discs are re-sorted (new index k was old index new_to_old[k]) and the list rebuilt with a
+    larger skin, carry_pair_history brings every value back to the same two discs, re-oriented
+    to the new row owner, and gives 0 to pairs that were not listed before (exact: values are
+    copied, not computed)."""
     box = (0.0, 0.0, 1.0, 0.6)
     x0, y0, r0 = random_discs(4, 400)
-    n = x0.size
+    xs, ys, rs, _, cs, grid = sorted_by_cell(x0, y0, r0, 0.003, box)
+    old = neighbors.build_pairs(xs, ys, rs, cs, grid, 0.003)
+    n = xs.size
 
-    def lists(
-        x: np.ndarray, y: np.ndarray, r: np.ndarray, gid: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        xs, ys, rs, perm, cs, grid = sorted_by_cell(x, y, r, skin, box)
-        g = gid[perm]
-        pl = neighbors.build_pairs(xs, ys, rs, cs, grid, skin)
-        keys, sign = neighbors.pair_keys(pl.row_start, pl.pair_j, g, n)
-        rows = np.repeat(np.arange(n), np.diff(pl.row_start))
-        return keys, sign, g[rows], g[pl.pair_j], perm
+    def owner_view(pl: neighbors.PairList, ident: np.ndarray) -> np.ndarray:
+        gi = ident[np.repeat(np.arange(n), np.diff(pl.row_start))]
+        gj = ident[pl.pair_j]
+        lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
+        return (lo * 1000 + hi) * np.where(gi < gj, 1.0, -1.0)  # tied to the pair, oriented
 
-    keys, sign, gi, gj, perm = lists(x0, y0, r0, np.arange(n))
-    lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
-    np.testing.assert_array_equal(keys, lo * n + hi)
-    np.testing.assert_array_equal(sign, np.where(gi < gj, 1.0, -1.0))
+    stored = owner_view(old, np.arange(n))
+    new_to_old = np.random.default_rng(0).permutation(n).astype(np.int64)
+    x1, y1, r1 = xs[new_to_old], ys[new_to_old], rs[new_to_old]
+    grid1 = neighbors.make_grid(x1, y1, grid.size, box)
+    perm1, cs1 = neighbors.cell_order(x1, y1, grid1)
+    new = neighbors.build_pairs(x1, y1, r1, cs1, grid1, 0.006, perm=perm1)
+    carried = neighbors.carry_pair_history(
+        old.row_start, old.pair_j, stored, new_to_old, new.row_start, new.pair_j
+    )
+    want = owner_view(new, new_to_old)
+    old_pairs = set(map(tuple, np.sort(np.stack([np.repeat(np.arange(n), np.diff(
+        old.row_start)), old.pair_j], 1), axis=1).tolist()))  # fmt: skip
+    rows = np.repeat(np.arange(n), np.diff(new.row_start))
+    known = np.array([tuple(sorted((int(new_to_old[a]), int(new_to_old[b])))) in old_pairs
+                      for a, b in zip(rows, new.pair_j, strict=True)])  # fmt: skip
+    assert known.any() and not known.all()  # some contacts carried, some new
+    np.testing.assert_array_equal(carried[known], want[known])
+    assert np.all(carried[~known] == 0.0)
 
-    def physical(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        return (lo * 1000 + hi).astype(float)  # any value tied to the pair, smaller gid first
 
-    stored = physical(lo, hi) * sign  # as the row owner sees it
-
-    # The same discs handed over in another order (as after they moved), then re-sorted.
-    shuffle = np.random.default_rng(0).permutation(n)
-    keys2, sign2, gi2, gj2, _ = lists(x0[shuffle], y0[shuffle], r0[shuffle], shuffle)
-    assert set(keys2.tolist()) == set(keys.tolist())
-    old_sign = dict(zip(keys.tolist(), sign.tolist(), strict=True))
-    assert any(old_sign[k] != s for k, s in zip(keys2.tolist(), sign2.tolist(), strict=True))
-    carried = neighbors.carry_history(keys, stored * sign, keys2) * sign2
-    lo2, hi2 = np.minimum(gi2, gj2), np.maximum(gi2, gj2)
-    np.testing.assert_array_equal(carried, physical(lo2, hi2) * sign2)
+def test_element_history_follows_each_disc() -> None:
+    """carry_element_history copies each (disc, element) value to the disc's new index."""
+    old_start = np.array([0, 2, 2, 3], np.int64)
+    old_elem = np.array([0, 1, 1], np.int32)
+    old_hist = np.array([5.0, 6.0, 7.0])
+    new_to_old = np.array([2, 0, 1], np.int64)  # new 0 was old 2, ...
+    start = np.array([0, 2, 3, 3], np.int64)
+    elem = np.array([1, 0, 1], np.int32)  # new 0 touches 1 and 0 (0 is new); new 1 touches 1
+    out = neighbors.carry_element_history(old_start, old_elem, old_hist, new_to_old, start, elem)
+    np.testing.assert_array_equal(out, [7.0, 0.0, 6.0])
