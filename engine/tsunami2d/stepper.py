@@ -4,7 +4,8 @@ Contract: a :class:`Stepper` holds the disc arrays (re-sorted by cell at each ne
 rebuild; ``gid`` maps back to generation order), the lists, the contact histories and the
 per-disc energy accumulators. :meth:`Stepper.advance` runs whole steps; with
 ``stop_before_drift`` the last step stops after its kick, so that positions, forces and the
-energy terms all refer to the same instant t_n for the recorders. The plan's flags pick which
+energy terms all refer to the same instant t_n for the recorders. All stepping goes through
+the compiled loop :func:`tsunami2d.integrate.run_steps`. The plan's flags pick which
 kernels and branches run. No Python loop touches a disc or a contact.
 """
 
@@ -222,130 +223,10 @@ class Stepper:
             self._rebuild()
 
     # -- stepping ----------------------------------------------------------------------------
-    def forces(self) -> None:
-        """Contact forces at the current positions (pair rows and element contacts)."""
-        p = self.phase
-        contacts.disc_pairs(
-            self.x,
-            self.y,
-            self.vx,
-            self.vy,
-            self.om,
-            self.r,
-            self.inv_m,
-            self.mat,
-            self.pairs.row_start,
-            self.pairs.pair_j,
-            self.laws(),
-            self.model.thickness,
-            self.dt,
-            self.frictional,
-            p.damped,
-            self.track,
-            self.hist,
-            self.pfx,
-            self.pfy,
-            self.pft,
-            self.fx,
-            self.fy,
-            self.tq,
-            self.diss,
-        )
-        if self.corners.shape[0]:
-            contacts.disc_elements(
-                self.x,
-                self.y,
-                self.vx,
-                self.vy,
-                self.om,
-                self.r,
-                self.inv_m,
-                self.mat,
-                self.cand.start,
-                self.cand.elem,
-                self.corners,
-                self.ecen,
-                self.evel,
-                self.eom,
-                self.model.emat,
-                self.laws(),
-                self.model.thickness,
-                self.dt,
-                self.frictional_e,
-                p.damped,
-                self.track,
-                self.store_element_forces,
-                self.ehist,
-                self.efx,
-                self.efy,
-                self.eqx,
-                self.eqy,
-                self.fx,
-                self.fy,
-                self.tq,
-                self.diss,
-                self.work,
-            )
-
-    def _kick(self, drift: bool, save_prev: bool) -> None:
-        p = self.phase
-        integrate.gather_kick_drift(
-            self.nchunks,
-            self.x,
-            self.y,
-            self.th,
-            self.vx,
-            self.vy,
-            self.om,
-            self.r,
-            self.inv_m,
-            self.inv_i,
-            self.free,
-            self.kax,
-            self.kay,
-            self.pairs.trow_start,
-            self.pairs.tpair,
-            self.pfx,
-            self.pfy,
-            self.pft,
-            self.fx,
-            self.fy,
-            self.tq,
-            *self._body_acceleration(),
-            self.model.gravity,
-            self.dt,
-            p.alpha_global,
-            p.alpha_local,
-            self.rotate,
-            self.frictional,
-            drift,
-            save_prev,
-            self.vxp,
-            self.vyp,
-            self.omp,
-            self.x_ref,
-            self.y_ref,
-            self.track,
-            self.diss,
-            self.work,
-            self.disp2,
-        )
-
     def laws(self) -> tuple[np.ndarray, ...]:
         """The contact-law tables the kernels take, with this phase's dashpot ratios."""
         t, p = self.t, self.phase
         return (t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig, t.env_tau)
-
-    def _body_acceleration(self) -> tuple[float, float]:
-        """(gx, gy) at the time of the next force evaluation, m/s^2: gravity, and with base
-        shaking the inertial acceleration -a_base(t) of the base frame."""
-        g = self.model.gravity
-        if not (self.base and self.kinematics_on):
-            return 0.0, -g
-        t = (self.step - self.t0_step) * self.dt
-        ax = float(np.interp(t, self.b_tab[:, 0], self.b_tab[:, 1]))
-        ay = float(np.interp(t, self.b_tab[:, 0], self.b_tab[:, 2]))
-        return -ax, -g - ay
 
     def set_motion(self, elements: np.ndarray, start: np.ndarray, table: np.ndarray,
                    pivot: np.ndarray) -> None:  # fmt: skip
@@ -409,25 +290,20 @@ class Stepper:
         if self.drift_pending:
             self.step -= 1  # the pending drift belonged to the kick being replaced
         self.t0_step = self.step
-        if self.kinematics_on and self.m_elem.size:
-            integrate.move_elements(0.0, self.m_elem, self.m_start, self.m_tab, self.pivot,
-                                    self.corners0, self.corners, self.ecen, self.evel,
-                                    self.eom, self.corners_ref)  # fmt: skip
-        self.forces()
-        # A half kick, v(1/2) = v(0) + dt/2 a(0): the start is then second-order accurate
-        # (y = y0 - g t^2/2 exactly at every step under constant acceleration).
+        self.drift_pending = False
+        # A half kick, v(1/2) = v(0) + dt/2 a(0) (elements placed at t_0, forces there): the
+        # start is then second-order accurate (y = y0 - g t^2/2 exactly at every step under
+        # constant acceleration). It is one step of the loop with half the step.
         dt = self.dt
         self.dt = 0.5 * dt
         try:
-            self._kick(drift=False, save_prev=False)
+            self.advance(1, stop_before_drift=True)
         finally:
             self.dt = dt
         # v(-1/2) = 2 v(0) - v(1/2), so that the velocity at t_0 is v(0).
         self.vxp[:] = 2.0 * v0[0] - self.vx
         self.vyp[:] = 2.0 * v0[1] - self.vy
         self.omp[:] = 2.0 * v0[2] - self.om
-        self.step += 1
-        self.drift_pending = True
 
     @property
     def time_of_positions(self) -> float:
