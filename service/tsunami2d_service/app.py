@@ -26,8 +26,9 @@ log = logging.getLogger("tsunami2d_service")
 
 
 def create_app(settings: Settings | None = None, *, executor: Executor | None = None) -> FastAPI:
-    """The service app. ``executor`` replaces the local worker pool (tests pass a thread pool;
-    a later issue passes a Dask client); the app shuts it down when it stops."""
+    """The service app. ``executor`` replaces the one the settings choose (the local worker
+    pool, or :class:`~.jobs.dask.DaskExecutor` for ``executor = "dask://HOST:PORT"``; tests
+    pass a thread pool); the app shuts it down when it stops."""
     settings = settings if settings is not None else Settings()
 
     @asynccontextmanager
@@ -35,19 +36,35 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         settings.jobs_dir.mkdir(parents=True, exist_ok=True)
         store = JobStore(settings.db_path)
         ex = executor
-        if ex is None:
+        if ex is None and settings.uses_dask:
+            from .jobs.dask import DaskExecutor
+
+            ex = DaskExecutor(
+                settings.executor,
+                settings.db_path,
+                numba_threads=settings.numba_threads,
+                connect_timeout=settings.dask_connect_timeout,
+            )
+        elif ex is None:
             ex = LocalExecutor(
                 settings.workers, threads=settings.threads_per_worker, warm_up=settings.warm_up
             )
         scheduler = Scheduler(settings, store, ex)
         scheduler.start()
         app.state.services = Services(settings, store, scheduler, ex)
-        log.info(
-            "tsunami2d service: data in %s, %d worker(s) x %d numba thread(s)",
-            settings.data_dir,
-            settings.workers,
-            settings.threads_per_worker,
-        )
+        if settings.uses_dask:
+            log.info(
+                "tsunami2d service: data in %s, runs on Dask at %s",
+                settings.data_dir,
+                settings.executor,
+            )
+        else:
+            log.info(
+                "tsunami2d service: data in %s, %d worker(s) x %d numba thread(s)",
+                settings.data_dir,
+                settings.workers,
+                settings.threads_per_worker,
+            )
         try:
             yield
         finally:

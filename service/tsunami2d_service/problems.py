@@ -96,7 +96,8 @@ def no_such_process(process_id: str) -> Problem:
     return Problem(
         404,
         "No such process",
-        f"there is no process {process_id!r}; this service offers 'tsunami2d'",
+        f"there is no process {process_id!r}; this service offers 'tsunami2d' and "
+        "'tsunami2d-sweep'",
         type=NO_SUCH_PROCESS,
     )
 

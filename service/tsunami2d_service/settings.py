@@ -83,6 +83,34 @@ class Settings(BaseSettings):
     poll_interval: float = Field(
         1.0, gt=0, description="Seconds between the scheduler's looks at the queue when idle."
     )
+    executor: str = Field(
+        "local",
+        description="Where runs execute: 'local' (the embedded worker pool) or "
+        "'dask://HOST:PORT' (a running dask scheduler; docs/dask.md).",
+    )
+    dask_connect_timeout: float = Field(
+        10.0, gt=0, description="Seconds to wait for the Dask scheduler at start-up."
+    )
+    max_sweep_points: int = Field(
+        500, ge=1, description="Most points (child jobs) one sweep may have."
+    )
+
+    @field_validator("executor")
+    @classmethod
+    def _check_executor(cls, value: str) -> str:
+        value = value.strip()
+        if value == "local":
+            return value
+        for scheme in ("dask://", "tcp://", "tls://"):
+            if value.startswith(scheme):
+                host, _, port = value[len(scheme) :].rpartition(":")
+                if host and port.isdigit() and 0 < int(port) < 65536:
+                    return value
+        raise ValueError("executor must be 'local' or 'dask://HOST:PORT'")
+
+    @property
+    def uses_dask(self) -> bool:
+        return self.executor != "local"
 
     @field_validator("api_keys", mode="before")
     @classmethod

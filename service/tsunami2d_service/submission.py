@@ -19,6 +19,7 @@ from .problems import (
     Problem,
 )
 from .scenes import admit
+from .sweep import SWEEP_PROCESS_ID, submit_sweep
 from .views import PROCESS_ID
 
 MAX_KEY_LENGTH = 255
@@ -118,8 +119,15 @@ def _replay(existing: Job, rhash: str) -> Submitted:
     return Submitted(existing, created=False)
 
 
-def submit(services: Services, owner: str, body: bytes, idempotency_key: str | None) -> Submitted:
-    """Create (or find, for a repeated Idempotency-Key) the job of one execute request."""
+def submit(
+    services: Services,
+    owner: str,
+    body: bytes,
+    idempotency_key: str | None,
+    process_id: str = PROCESS_ID,
+) -> Submitted:
+    """Create (or find, for a repeated Idempotency-Key) the job of one execute request of
+    ``process_id`` (``tsunami2d``, or ``tsunami2d-sweep``: see :mod:`.sweep`)."""
     settings, store = services.settings, services.store
     data = parse_body(body)
     rhash = request_hash(data)
@@ -128,6 +136,11 @@ def submit(services: Services, owner: str, body: bytes, idempotency_key: str | N
         existing = store.by_idempotency_key(owner, idempotency_key)
         if existing is not None:
             return _replay(existing, rhash)
+    if process_id == SWEEP_PROCESS_ID:
+        try:
+            return Submitted(submit_sweep(services, owner, data, rhash, idempotency_key), True)
+        except IdempotencyConflict as exc:
+            return _replay(exc.existing, rhash)
     admitted = admit(scene_of(data), settings)
     job_id = str(uuid.uuid4())
     common: dict[str, Any] = {

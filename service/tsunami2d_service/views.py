@@ -62,7 +62,7 @@ def failure(job: Job) -> dict[str, Any]:
 def status_info(request: Request, job: Job) -> dict[str, Any]:
     path = f"/jobs/{job.id}"
     doc: dict[str, Any] = {
-        "processID": PROCESS_ID,
+        "processID": job.process_id,
         "type": "process",
         "jobID": job.id,
         "status": job.status,
@@ -87,6 +87,9 @@ def status_info(request: Request, job: Job) -> dict[str, Any]:
         doc["reusedResult"] = True
     if job.estimate is not None:
         doc["estimate"] = job.estimate
-    if job.attempt > 1:
+    if job.attempt > 1 and job.process_id == PROCESS_ID:
         doc["attempt"] = job.attempt
+    if job.parent is not None:  # a point of a sweep
+        doc["sweep"] = {"jobID": job.parent, "point": job.point, "parameters": job.params}
+        doc["links"].append(link(request, f"/jobs/{job.parent}", "up", "the sweep"))
     return doc

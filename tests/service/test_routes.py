@@ -29,7 +29,7 @@ async def test_landing_conformance_processes(settings: Settings) -> None:
         conf = (await c.get("/conformance")).json()["conformsTo"]
         assert "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/core" in conf
         procs = (await c.get("/processes")).json()["processes"]
-        assert [p["id"] for p in procs] == ["tsunami2d"]
+        assert [p["id"] for p in procs] == ["tsunami2d", "tsunami2d-sweep"]
         desc = (await c.get("/processes/tsunami2d")).json()
         assert desc["jobControlOptions"] == ["async-execute", "dismiss"]
         assert desc["inputs"]["scene"]["schema"] == tsunami2d.Scene.model_json_schema(by_alias=True)

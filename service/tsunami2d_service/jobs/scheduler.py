@@ -13,7 +13,14 @@ A single background thread (started and stopped by the app's lifespan):
   while running has its directory removed once its worker has stopped; a dismissed run that
   does not stop within ``cancel_grace`` seconds is killed if the executor can do that;
 * on shutdown, stops the executor without recording anything: the jobs it was running stay
-  ``running`` in the table and are recovered by the next start.
+  ``running`` in the table and are recovered by the next start;
+* with an executor that offers ``submit_task(Task)`` (the Dask executor) uses it instead of
+  ``submit(run_task, task)``, tells it of a dismissed run (``cancel_run``), and puts a job back
+  in the queue when its run was lost with the executor's connection (an exception with
+  ``requeue = True``), so that it is resubmitted;
+* settles sweeps (rows of the process ``tsunami2d-sweep``, never run themselves): their
+  progress is the mean of their points'; once every point has finished, the sweep's summary
+  table and plot are written (:mod:`tsunami2d_service.sweep`) and the sweep is finished.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from typing import Any
 
 from ..outputs import complete_outputs, remove_results
 from ..settings import Settings
-from .store import Job, JobStore
+from .store import RUN_PROCESS, Job, JobStore
 from .worker import Outcome, Task, run_task
 
 log = logging.getLogger(__name__)
@@ -97,6 +104,8 @@ class Scheduler:
         counts = {"successful": 0, "requeued": 0, "failed": 0, "cleaned": 0}
         s = self.settings
         for job in self.store.by_status("running"):
+            if job.process_id != RUN_PROCESS:
+                continue  # a sweep: settled from its points by the loop
             outputs = complete_outputs(self.job_dir(job.id))
             if outputs is not None:
                 if self.store.mark_successful(
@@ -148,6 +157,7 @@ class Scheduler:
 
     def _tick(self) -> None:
         self._watch_dismissed()
+        self._settle_sweeps()
         free = self.capacity - self.active()
         if free <= 0 or self._stopping.is_set():
             return
@@ -166,7 +176,11 @@ class Scheduler:
             cancel_poll_interval=s.cancel_poll_interval,
         )
         try:
-            future = self.executor.submit(run_task, task)
+            submit_task = getattr(self.executor, "submit_task", None)
+            if callable(submit_task):
+                future = submit_task(task)
+            else:
+                future = self.executor.submit(run_task, task)
         except Exception as exc:
             log.exception("could not submit job %s", job.id)
             self.store.finish(job.id, job.attempt, "accepted", f"queued (submit failed: {exc})")
@@ -186,6 +200,9 @@ class Scheduler:
                 continue
             if run.dismissed_seen is None:
                 run.dismissed_seen = now
+                cancel = getattr(self.executor, "cancel_run", None)
+                if callable(cancel):  # an executor whose runs cannot read the job table
+                    cancel(run.job_id, run.attempt)
             elif now - run.dismissed_seen > self.settings.cancel_grace:
                 kill = getattr(self.executor, "kill", None)
                 if callable(kill) and kill(run.future):
@@ -210,6 +227,12 @@ class Scheduler:
                 "failed: the run was cancelled by the executor",
                 {"title": "Run cancelled", "detail": "cancelled by the executor"},
             )
+        elif getattr(future.exception(), "requeue", False):
+            exc = future.exception()
+            if self.store.requeue(run.job_id, f"queued again: {exc}"):
+                log.warning("job %s queued again: %s", run.job_id, exc)
+            remove_results(self.job_dir(run.job_id))
+            return
         elif future.exception() is not None:
             exc = future.exception()
             outcome = Outcome(
@@ -235,3 +258,13 @@ class Scheduler:
             if job is not None and job.status == "dismissed":
                 remove_results(job_dir)
                 self.store.set_message(run.job_id, "dismissed; the run was stopped")
+
+    # -- sweeps -------------------------------------------------------------------------------
+    def _settle_sweeps(self) -> None:
+        from ..sweep import SWEEP_PROCESS_ID, settle
+
+        for sweep in self.store.by_status("running", SWEEP_PROCESS_ID):
+            try:
+                settle(self.store, sweep, self.settings.jobs_dir)
+            except Exception:  # one broken sweep must not stop the others
+                log.exception("settling sweep %s failed", sweep.id)

@@ -63,6 +63,13 @@ CREATE INDEX IF NOT EXISTS jobs_owner ON jobs(owner, created);
 CREATE INDEX IF NOT EXISTS jobs_scene ON jobs(scene_hash, status);
 """
 
+#: Columns added after the first schema (sweeps): added to an older table when it is opened.
+_ADDED_COLUMNS = {"parent": "TEXT", "point": "INTEGER", "params": "TEXT"}
+_ADDED_INDEXES = "CREATE INDEX IF NOT EXISTS jobs_parent ON jobs(parent, point);"
+#: The process whose rows the scheduler runs; other processes' rows (sweeps) are settled from
+#: their children.
+RUN_PROCESS = "tsunami2d"
+
 
 @dataclass(frozen=True)
 class Job:
@@ -88,11 +95,14 @@ class Job:
     error: dict[str, Any] | None
     estimate: dict[str, Any] | None
     outputs: list[str] | None
+    parent: str | None = None  # the sweep a point belongs to
+    point: int | None = None  # its index in the sweep
+    params: dict[str, Any] | None = None  # its parameter values (dotted path -> value)
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> Job:
         d = dict(row)
-        for key in ("error", "estimate", "outputs"):
+        for key in ("error", "estimate", "outputs", "params"):
             d[key] = json.loads(d[key]) if d[key] is not None else None
         return cls(**d)
 
@@ -123,6 +133,14 @@ class JobStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         db = self._db()
         db.executescript(_SCHEMA)  # idempotent DDL; executescript commits by itself
+        have = {str(r[1]) for r in db.execute("PRAGMA table_info(jobs)")}
+        for column, kind in _ADDED_COLUMNS.items():
+            if column not in have:
+                try:
+                    db.execute(f"ALTER TABLE jobs ADD COLUMN {column} {kind}")
+                except sqlite3.OperationalError:  # another process added it meanwhile
+                    pass
+        db.executescript(_ADDED_INDEXES)
         db.execute(
             "INSERT OR IGNORE INTO meta (key, value) VALUES ('schema_version', ?)",
             (str(SCHEMA_VERSION),),
@@ -186,9 +204,14 @@ class JobStore:
         statuses: Sequence[str] = (),
         limit: int = 100,
         offset: int = 0,
+        process_ids: Sequence[str] = (),
     ) -> list[Job]:
-        """Jobs newest first, optionally of one owner and some statuses."""
-        where, args = [], []
+        """Jobs newest first, optionally of one owner, some statuses and some processes."""
+        where: list[str] = []
+        args: list[Any] = []
+        if process_ids:
+            where.append(f"process_id IN ({','.join('?' * len(process_ids))})")
+            args.extend(process_ids)
         if owner is not None:
             where.append("owner = ?")
             args.append(owner)
@@ -206,7 +229,8 @@ class JobStore:
         row = (
             self._db()
             .execute(
-                "SELECT COUNT(*) FROM jobs WHERE owner = ? AND status IN ('accepted', 'running')",
+                "SELECT COUNT(*) FROM jobs WHERE owner = ? AND status IN ('accepted', 'running') "
+                "AND parent IS NULL",
                 (owner,),
             )
             .fetchone()
@@ -233,9 +257,52 @@ class JobStore:
         )
         return None if row is None else Job.from_row(row)
 
-    def by_status(self, status: str) -> list[Job]:
-        rows = self._db().execute("SELECT * FROM jobs WHERE status = ? ORDER BY created", (status,))
+    def by_status(self, status: str, process_id: str | None = None) -> list[Job]:
+        """Jobs in ``status`` (of one process, if given), oldest first."""
+        if process_id is None:
+            rows = self._db().execute(
+                "SELECT * FROM jobs WHERE status = ? ORDER BY created", (status,)
+            )
+        else:
+            rows = self._db().execute(
+                "SELECT * FROM jobs WHERE status = ? AND process_id = ? ORDER BY created",
+                (status, process_id),
+            )
         return [Job.from_row(r) for r in rows]
+
+    def children(self, parent: str) -> list[Job]:
+        """The points of a sweep, in order."""
+        rows = self._db().execute(
+            "SELECT * FROM jobs WHERE parent = ? ORDER BY point, id", (parent,)
+        )
+        return [Job.from_row(r) for r in rows]
+
+    def set_progress(self, job_id: str, progress: float, message: str) -> bool:
+        """Progress of a running job whatever its attempt (a sweep, from its points)."""
+        cur = self._db().execute(
+            "UPDATE jobs SET progress = ?, message = ?, updated = ? "
+            "WHERE id = ? AND status = 'running' AND (progress != ? OR message != ?)",
+            (progress, message, time.time(), job_id, progress, message),
+        )
+        return cur.rowcount == 1
+
+    def dismiss_children(self, parent: str) -> list[tuple[str, str]]:
+        """Dismiss every point of a sweep: ``(job id, status before)`` of each changed one."""
+        now = time.time()
+        with self._tx() as db:
+            rows = [
+                (str(r[0]), str(r[1]))
+                for r in db.execute(
+                    "SELECT id, status FROM jobs WHERE parent = ? AND status != 'dismissed'",
+                    (parent,),
+                )
+            ]
+            db.execute(
+                "UPDATE jobs SET status = 'dismissed', message = 'dismissed with its sweep', "
+                "finished = ?, updated = ? WHERE parent = ? AND status != 'dismissed'",
+                (now, now, parent),
+            )
+        return rows
 
     # -- writes -------------------------------------------------------------------------------
     def insert(
@@ -256,49 +323,34 @@ class JobStore:
         reused_from: str | None = None,
         outputs: list[str] | None = None,
         max_unfinished: int | None = None,
+        parent: str | None = None,
+        point: int | None = None,
+        params: dict[str, Any] | None = None,
+        children: Sequence[dict[str, Any]] = (),
     ) -> Job:
         """Add a job. Raises :class:`IdempotencyConflict` if the owner already used the key,
         and :class:`QueueFull` if ``max_unfinished`` is given and the owner already has that
-        many unfinished jobs (checked in the same transaction)."""
-        now = time.time()
-        finished = now if status in ("successful", "failed", "dismissed") else None
-        started = now if finished is not None else None
+        many unfinished jobs (checked in the same transaction; the points of a sweep are not
+        counted, their sweep is). ``children``: keyword dicts of further rows (a sweep's
+        points) inserted in the same transaction."""
+        row = {
+            k: v
+            for k, v in locals().items()
+            if k not in ("self", "max_unfinished", "children", "row")
+        }
         try:
             with self._tx() as db:
                 if max_unfinished is not None and status in UNFINISHED:
                     n = db.execute(
                         "SELECT COUNT(*) FROM jobs WHERE owner = ? "
-                        "AND status IN ('accepted', 'running')",
+                        "AND status IN ('accepted', 'running') AND parent IS NULL",
                         (owner,),
                     ).fetchone()[0]
                     if n >= max_unfinished:
                         raise QueueFull(int(n))
-                db.execute(
-                    "INSERT INTO jobs (id, owner, process_id, status, scene, scene_hash, "
-                    "engine_version, idempotency_key, request_hash, progress, message, created, "
-                    "started, finished, updated, reused_from, estimate, outputs) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (
-                        job_id,
-                        owner,
-                        process_id,
-                        status,
-                        scene,
-                        scene_hash,
-                        engine_version,
-                        idempotency_key,
-                        request_hash,
-                        progress,
-                        message,
-                        now,
-                        started,
-                        finished,
-                        now,
-                        reused_from,
-                        _dumps(estimate),
-                        _dumps(outputs),
-                    ),
-                )
+                self._insert_row(db, row)
+                for child in children:
+                    self._insert_row(db, child)
         except sqlite3.IntegrityError:
             if idempotency_key is None:
                 raise
@@ -310,6 +362,44 @@ class JobStore:
         assert job is not None
         return job
 
+    @staticmethod
+    def _insert_row(db: sqlite3.Connection, r: dict[str, Any]) -> None:
+        now = time.time()
+        status = r.get("status", "accepted")
+        finished = now if status in ("successful", "failed", "dismissed") else None
+        started = now if finished is not None or status == "running" else None
+        db.execute(
+            "INSERT INTO jobs (id, owner, process_id, status, scene, scene_hash, "
+            "engine_version, idempotency_key, request_hash, progress, message, created, "
+            "started, finished, updated, reused_from, estimate, outputs, attempt, parent, "
+            "point, params) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                r["job_id"],
+                r["owner"],
+                r["process_id"],
+                status,
+                r["scene"],
+                r["scene_hash"],
+                r["engine_version"],
+                r.get("idempotency_key"),
+                r.get("request_hash"),
+                r.get("progress", 0.0),
+                r.get("message", "queued"),
+                now,
+                started,
+                finished,
+                now,
+                r.get("reused_from"),
+                _dumps(r.get("estimate")),
+                _dumps(r.get("outputs")),
+                1 if status == "running" else 0,
+                r.get("parent"),
+                r.get("point"),
+                _dumps(r.get("params")),
+            ),
+        )
+
     def claim(self, n: int) -> list[Job]:
         """Take up to ``n`` queued jobs, oldest first: status running, attempt + 1."""
         if n <= 0:
@@ -319,8 +409,9 @@ class JobStore:
             ids = [
                 r[0]
                 for r in db.execute(
-                    "SELECT id FROM jobs WHERE status = 'accepted' ORDER BY created, id LIMIT ?",
-                    (n,),
+                    "SELECT id FROM jobs WHERE status = 'accepted' AND process_id = ? "
+                    "ORDER BY created, point, id LIMIT ?",
+                    (RUN_PROCESS, n),
                 )
             ]
             for job_id in ids:

@@ -2,7 +2,9 @@
 
 :func:`run_task` takes a picklable :class:`Task` and returns a picklable :class:`Outcome`; it
 needs only the engine, the job's directory and a :class:`Channel` to the job table, so any
-``Executor`` (the local process pool, a thread pool in tests, Dask later) can run it.
+``Executor`` (the local process pool, a thread pool in tests) can run it. The engine run itself
+is :func:`run_attempt`, which takes any channel: the Dask path (:mod:`.dask`) gives it one
+that reports through Dask worker events and reads a Dask ``Event`` as the cancel flag.
 
 * Progress (the engine's ``Progress.fraction``, 0-100 %, with a message giving the phase,
   simulated time and ETA) is written to the job's row at most every
@@ -91,7 +93,7 @@ def _duration(seconds: float) -> str:
 class _Monitor:
     """The engine's progress and should_stop callbacks for one attempt."""
 
-    def __init__(self, task: Task, channel: Channel) -> None:
+    def __init__(self, task: Task, channel: Any) -> None:
         self.task = task
         self.channel = channel
         self.stop = False
@@ -144,63 +146,70 @@ class _Monitor:
 
 
 def run_task(task: Task) -> Outcome:
-    """Run one attempt of a job; never raises for a failed run (the Outcome says so)."""
+    """Run one attempt of a job into ``task.job_dir``, with progress and the cancel flag
+    through the job table; never raises for a failed run (the Outcome says so)."""
+    channel = Channel(task.db_path, task.job_id, task.attempt)
+    try:
+        return run_attempt(task, Path(task.job_dir), channel)
+    finally:
+        channel.close()
+
+
+def run_attempt(task: Task, job_dir: Path, channel: Any) -> Outcome:
+    """The engine run of one attempt into ``job_dir`` (emptied first), reporting through
+    ``channel`` (an object with ``report(progress %, message) -> bool`` and ``running() ->
+    bool``, e.g. :class:`Channel` or the Dask channel); never raises for a failed run."""
     from tsunami2d import simulate
     from tsunami2d.errors import NumericalInstability
 
-    job_dir = Path(task.job_dir)
     shutil.rmtree(job_dir, ignore_errors=True)  # what an interrupted attempt left
     job_dir.mkdir(parents=True)
-    channel = Channel(task.db_path, task.job_id, task.attempt)
     monitor = _Monitor(task, channel)
+    if not channel.report(0.0, "setting up the model"):
+        return Outcome("dismissed", "dismissed before the run started")
     try:
-        if not channel.report(0.0, "setting up the model"):
-            return Outcome("dismissed", "dismissed before the run started")
-        try:
-            summary = simulate(
-                task.scene,
-                job_dir / RESULT_FILE,
-                progress=monitor.progress,
-                should_stop=monitor.should_stop,
-            )
-        except Stopped:
-            return Outcome("dismissed", "stopped on request during turn-on")
-        except NumericalInstability as exc:
-            kind = type(exc).__name__
-            title = "Turn-on failed" if kind == "TurnOnFailed" else "Numerical instability"
-            return Outcome(
-                "failed",
-                f"{title.lower()}: {exc}",
-                {"title": title, "detail": str(exc), "diagnosis": exc.report, "kind": kind},
-            )
-        except Exception as exc:
-            log.exception("job %s attempt %d failed", task.job_id, task.attempt)
-            return Outcome(
-                "failed",
-                f"the run failed: {type(exc).__name__}: {exc}",
-                {"title": "Run failed", "detail": f"{type(exc).__name__}: {exc}"},
-            )
-        if summary.status == "cancelled":
-            return Outcome("dismissed", "stopped on request")
-        info = summary.as_dict()
-        try:
-            outputs = write_outputs(job_dir, info)
-        except Exception as exc:
-            log.exception("job %s: writing the result summaries failed", task.job_id)
-            return Outcome(
-                "failed",
-                f"the run finished but its results could not be summarised: {exc!r}",
-                {"title": "Result summaries failed", "detail": repr(exc)},
-            )
-        msg = (
-            f"finished: {summary.n_discs} discs, {summary.turn_on_steps} turn-on + "
-            f"{summary.steps} dynamic steps in {summary.wall_time:.1f} s"
+        summary = simulate(
+            task.scene,
+            job_dir / RESULT_FILE,
+            progress=monitor.progress,
+            should_stop=monitor.should_stop,
         )
-        if summary.warnings:
-            msg += "; warnings: " + "; ".join(summary.warnings)
-        return Outcome("successful", msg, None, outputs, info)
-    finally:
-        channel.close()
+    except Stopped:
+        return Outcome("dismissed", "stopped on request during turn-on")
+    except NumericalInstability as exc:
+        kind = type(exc).__name__
+        title = "Turn-on failed" if kind == "TurnOnFailed" else "Numerical instability"
+        return Outcome(
+            "failed",
+            f"{title.lower()}: {exc}",
+            {"title": title, "detail": str(exc), "diagnosis": exc.report, "kind": kind},
+        )
+    except Exception as exc:
+        log.exception("job %s attempt %d failed", task.job_id, task.attempt)
+        return Outcome(
+            "failed",
+            f"the run failed: {type(exc).__name__}: {exc}",
+            {"title": "Run failed", "detail": f"{type(exc).__name__}: {exc}"},
+        )
+    if summary.status == "cancelled":
+        return Outcome("dismissed", "stopped on request")
+    info = summary.as_dict()
+    try:
+        outputs = write_outputs(job_dir, info)
+    except Exception as exc:
+        log.exception("job %s: writing the result summaries failed", task.job_id)
+        return Outcome(
+            "failed",
+            f"the run finished but its results could not be summarised: {exc!r}",
+            {"title": "Result summaries failed", "detail": repr(exc)},
+        )
+    msg = (
+        f"finished: {summary.n_discs} discs, {summary.turn_on_steps} turn-on + "
+        f"{summary.steps} dynamic steps in {summary.wall_time:.1f} s"
+    )
+    if summary.warnings:
+        msg += "; warnings: " + "; ".join(summary.warnings)
+    return Outcome("successful", msg, None, outputs, info)
 
 
 # -- warm-up ------------------------------------------------------------------------------------

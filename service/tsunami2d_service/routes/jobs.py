@@ -11,7 +11,8 @@ from ..deps import OwnerDep, ServicesDep
 from ..jobs.store import Job
 from ..outputs import remove_results
 from ..problems import no_such_job
-from ..views import PROCESS_ID, link, status_info
+from ..sweep import SWEEP_PROCESS_ID
+from ..views import link, status_info
 
 router = APIRouter(tags=["Jobs"])
 
@@ -47,9 +48,7 @@ def list_jobs(
     offset: Annotated[int, Query(ge=0)] = 0,
     process_id: ProcessIDs = None,
 ) -> dict[str, Any]:
-    jobs = services.store.list_jobs(owner, status or (), limit, offset)
-    if process_id is not None and PROCESS_ID not in process_id:
-        jobs = []
+    jobs = services.store.list_jobs(owner, status or (), limit, offset, process_id or ())
     return {
         "jobs": [status_info(request, j) for j in jobs],
         "numberReturned": len(jobs),
@@ -91,4 +90,9 @@ def dismiss_job(
         remove_results(services.scheduler.job_dir(job.id))
     elif before == "running":
         services.scheduler.wake()  # its worker stops at its next look at the row
+    if job.process_id == SWEEP_PROCESS_ID:  # a sweep: dismiss its points with it
+        for child_id, child_before in services.store.dismiss_children(job.id):
+            if child_before in ("successful", "failed"):
+                remove_results(services.scheduler.job_dir(child_id))
+        services.scheduler.wake()
     return status_info(request, job)

@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse
 from ..deps import OwnerDep, ServicesDep
 from ..problems import REQUEST_TOO_LARGE, Problem, no_such_process
 from ..submission import submit
+from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID
 from ..views import JSON, OGC_REL, PROCESS_ID, base_url, link, status_info
 
 router = APIRouter(tags=["Processes"])
@@ -48,21 +49,68 @@ def _scene_schema() -> dict[str, Any]:
     return dict(tsunami2d.Scene.model_json_schema(by_alias=True))
 
 
-def _summary(request: Request) -> dict[str, Any]:
+SWEEP_TITLE = "Tsunami2D parameter sweep"
+SWEEP_DESCRIPTION = (
+    "Runs a base scene at every point of a parameter grid (dotted paths into the scene, each "
+    "with a list of values or a range {start, stop, num|step}; the Cartesian product): one "
+    "child job of the process 'tsunami2d' per point, and a summary table of every point's "
+    "parameters with its maximum run-up and inundation per shore and peak wall forces (JSON, "
+    "CSV) and a plot of run-up against each swept parameter."
+)
+SWEEP_OUTPUT_TITLES = {
+    "sweep": (
+        "Table of every point: parameters, status, job, max run-up and inundation (m), "
+        "peak wall forces (N/m); ?format=csv for CSV",
+        JSON,
+    ),
+    "sweep-plot": ("Maximum run-up against each swept parameter", "image/png"),
+}
+assert set(SWEEP_OUTPUT_TITLES) == set(SWEEP_OUTPUTS)
+
+GRID_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "minProperties": 1,
+    "description": "dotted path into the scene (with its defaults filled in; list items by "
+    "index or name, e.g. bodies.rock.fill.radius) -> values",
+    "additionalProperties": {
+        "oneOf": [
+            {"type": "array", "minItems": 1},
+            {
+                "type": "object",
+                "required": ["start", "stop"],
+                "properties": {
+                    "start": {"type": "number"},
+                    "stop": {"type": "number"},
+                    "num": {"type": "integer", "minimum": 1},
+                    "step": {"type": "number", "exclusiveMinimum": 0},
+                },
+                "additionalProperties": False,
+            },
+        ]
+    },
+    "example": {
+        "run.duration": [1.0, 2.0],
+        "materials.water.density": {"start": 950, "stop": 1050, "num": 3},
+    },
+}
+
+
+def _summary(request: Request, process_id: str = PROCESS_ID) -> dict[str, Any]:
     import tsunami2d
 
+    sweep = process_id == SWEEP_PROCESS_ID
     return {
-        "id": PROCESS_ID,
-        "title": TITLE,
-        "description": DESCRIPTION,
+        "id": process_id,
+        "title": SWEEP_TITLE if sweep else TITLE,
+        "description": SWEEP_DESCRIPTION if sweep else DESCRIPTION,
         "version": tsunami2d.__version__,
         "jobControlOptions": ["async-execute", "dismiss"],
         "outputTransmission": ["reference"],
         "links": [
-            link(request, f"/processes/{PROCESS_ID}", "self", "process description"),
+            link(request, f"/processes/{process_id}", "self", "process description"),
             link(
                 request,
-                f"/processes/{PROCESS_ID}/execution",
+                f"/processes/{process_id}/execution",
                 OGC_REL + "execute",
                 "execute the process",
             ),
@@ -71,22 +119,51 @@ def _summary(request: Request) -> dict[str, Any]:
 
 
 def _check(process_id: str) -> None:
-    if process_id != PROCESS_ID:
+    if process_id not in (PROCESS_ID, SWEEP_PROCESS_ID):
         raise no_such_process(process_id)
 
 
 @router.get("/processes", summary="The processes offered")
 def processes(request: Request, _owner: OwnerDep) -> dict[str, Any]:
     return {
-        "processes": [_summary(request)],
+        "processes": [_summary(request), _summary(request, SWEEP_PROCESS_ID)],
         "links": [link(request, "/processes", "self", "this document")],
+    }
+
+
+def _output_doc(title: str, media: str) -> dict[str, Any]:
+    return {
+        "title": title,
+        "schema": {"type": "object"}
+        if media == JSON
+        else {"type": "string", "contentMediaType": media, "contentEncoding": "binary"},
     }
 
 
 @router.get("/processes/{processID}", summary="Description of a process")
 def process(processID: str, request: Request, _owner: OwnerDep) -> dict[str, Any]:  # noqa: N803
     _check(processID)
-    doc = _summary(request)
+    doc = _summary(request, processID)
+    if processID == SWEEP_PROCESS_ID:
+        doc["inputs"] = {
+            "scene": {
+                "title": "Base scene",
+                "description": "The scene every point starts from (the tsunami2d scene JSON).",
+                "minOccurs": 1,
+                "maxOccurs": 1,
+                "schema": _scene_schema(),
+            },
+            "grid": {
+                "title": "Parameter grid",
+                "description": "Dotted paths into the scene and the values to try; the sweep "
+                "is their Cartesian product.",
+                "minOccurs": 1,
+                "maxOccurs": 1,
+                "schema": GRID_SCHEMA,
+            },
+        }
+        doc["outputs"] = {n: _output_doc(t, m) for n, (t, m) in SWEEP_OUTPUT_TITLES.items()}
+        return doc
     doc["inputs"] = {
         "scene": {
             "title": "Scene",
@@ -180,7 +257,7 @@ async def execute(
 ) -> JSONResponse:
     _check(processID)
     body = await _read_body(request, services.settings.max_request_bytes)
-    result = await run_in_threadpool(submit, services, owner, body, idempotency_key)
+    result = await run_in_threadpool(submit, services, owner, body, idempotency_key, processID)
     job = result.job
     headers = {"Location": f"{base_url(request)}/jobs/{job.id}"}
     if prefer is not None and "respond-async" in prefer:

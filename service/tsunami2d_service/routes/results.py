@@ -26,13 +26,15 @@ from ..outputs import (
     wall_forces_csv,
 )
 from ..problems import NO_SUCH_OUTPUT, PROBLEM_JSON, Problem, job_dismissed, result_not_ready
+from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID, sweep_csv
 from ..views import JSON, failure, link
 from .jobs import find_job
-from .processes import OUTPUTS
+from .processes import OUTPUTS, SWEEP_OUTPUT_TITLES
 
 router = APIRouter(tags=["Results"])
 
 Format = Literal["json", "csv"]
+OGC_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
 CSV = "text/csv; charset=utf-8"
 
 
@@ -80,6 +82,14 @@ def results(
     job = _finished(services, owner, jobID)
     base = f"/jobs/{job.id}/results/"
     doc = {}
+    if job.process_id == SWEEP_PROCESS_ID:
+        for name in job.outputs or ["sweep"]:
+            title, media = SWEEP_OUTPUT_TITLES[name]
+            entry = link(request, base + name, OGC_RESULTS, title, media)
+            if name == "sweep":
+                entry["alternate"] = f"{entry['href']}?format=csv"
+            doc[name] = entry
+        return doc
     for name in job.outputs or list(OUTPUTS):
         title, media = OUTPUTS[name]
         entry = link(
@@ -185,3 +195,42 @@ def hdf5(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
             return JSONResponse(doc, status_code=500, media_type=PROBLEM_JSON)
         raise Problem(404, "No such output", f"job {job.id} has no HDF5 file", type=NO_SUCH_OUTPUT)
     return FileResponse(path, media_type="application/x-hdf5", filename=f"{job.id}.h5")
+
+
+def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> Path:
+    job = _finished(services, owner, job_id)
+    if job.process_id != SWEEP_PROCESS_ID or output not in (job.outputs or []):
+        raise Problem(
+            404,
+            "No such output",
+            f"job {job.id} has no {output!r} output"
+            + (" (it is not a sweep)" if job.process_id != SWEEP_PROCESS_ID else ""),
+            type=NO_SUCH_OUTPUT,
+        )
+    return services.scheduler.job_dir(job.id) / SWEEP_OUTPUTS[output]
+
+
+@router.get(
+    "/jobs/{jobID}/results/sweep",
+    summary="A sweep's table: every point's parameters, status, run-up and wall-force peaks",
+)
+def sweep_table(
+    jobID: str,
+    services: ServicesDep,
+    owner: OwnerDep,  # noqa: N803
+    format: Format = "json",
+) -> Response:
+    path = _sweep_file(services, owner, jobID, "sweep")
+    if format == "csv":
+        return Response(sweep_csv(read_json(path)), media_type=CSV)
+    return _json_file(path)
+
+
+@router.get(
+    "/jobs/{jobID}/results/sweep-plot",
+    summary="A sweep's plot: maximum run-up against each swept parameter (PNG)",
+    response_class=FileResponse,
+    responses={200: {"content": {"image/png": {}}}},
+)
+def sweep_plot(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
+    return FileResponse(_sweep_file(services, owner, jobID, "sweep-plot"), media_type="image/png")
