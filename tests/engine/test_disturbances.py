@@ -297,19 +297,32 @@ def test_fast_impactor_shortens_the_auto_time_step() -> None:
     assert est.dt < 0.2 * est.dt_critical
 
 
-def test_energy_watchdog_stops_a_run_that_creates_energy() -> None:
-    """A disc resting on a floor, stepped at 1.1x the leapfrog stability limit of its contact
-    (omega dt = 2.2 > 2): its bounce grows exponentially. With the energy budget recorded the
-    run stops with a diagnosis naming the energy growth long before the overlap (~2 % of r
-    when the books are 5 % up) could trip the overlap check."""
+def glued_stack(fraction: float) -> dict[str, Any]:
+    """Two discs glued by cohesion, one on the other on the floor, the top one 1 mm off the
+    axis (so gravity shears their contact), stepped at ``fraction`` of the critical step
+    sqrt(m/k) (a step the run accepts): their shear-and-spin mode, at omega = sqrt(6 k/m) for
+    the pair alone, is beyond leapfrog's limit omega dt < 2 from fraction 0.82 on."""
+    mat = {"density": 1000.0, "normal_stiffness": 1e6, "shear_stiffness": 1e6,
+           "friction_angle": 30.0, "cohesion": 1e7}  # fmt: skip
     d = scene([], outputs={"sample_interval": 0.01, "energy": True})
+    d["materials"] = {"m": mat}
+    d["bodies"] = [{"name": "pair", "material": "m", "role": "rock",
+                    "discs": [[0.5, 0.1, 0.1], [0.501, 0.3, 0.1]]}]  # fmt: skip
     d["elements"] = d["elements"][:1]
     m = 1000.0 * math.pi * 0.1**2
     k = 0.5 * 1e6  # two coatings of 1e6 N/m in series
-    d["run"]["time_step"] = 2.2 / math.sqrt(k / m)
-    d["run"]["duration"] = 5.0
+    d["run"]["time_step"] = fraction * math.sqrt(m / k)
+    d["run"]["duration"] = 2.0
+    return d
+
+
+def test_energy_watchdog_stops_a_run_that_creates_energy() -> None:
+    """The glued stack at 0.95 of the critical step: its shear mode grows exponentially. With
+    the energy budget recorded (sampled every step here) the run stops with a diagnosis
+    naming the energy growth, before the overlap or the domain checks trip (without the
+    budget a disc leaves the domain at ~0.8 s)."""
     with pytest.raises(tsunami2d.NumericalInstability) as e:
-        tsunami2d.simulate(d)
+        tsunami2d.simulate(glued_stack(0.95))
     assert e.value.report["quantity"].startswith("energy growth")
     assert "time step" in str(e.value) and e.value.report["fix"]
 

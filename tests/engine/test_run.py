@@ -11,6 +11,7 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 import tsunami2d
 from tsunami2d.model import build_model, critical_time_step
@@ -271,24 +272,24 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
     assert results[0] == results[1]
 
 
-def test_huge_time_step_raises_numerical_instability(tmp_path: pathlib.Path) -> None:
-    """10x the critical step: the watchdog stops the run, closes the file as incomplete with
-    the diagnosis, and raises with a report that says what went wrong and what to do."""
+def test_time_step_above_the_critical_one_is_refused(tmp_path: pathlib.Path) -> None:
+    """A fixed step 10x the critical one is refused before anything runs or is written: a
+    ValidationError at run.time_step that gives the limit and the fix (the watchdog's side,
+    a step accepted yet unstable, is in tests/stability/test_hard_cases.py)."""
     scene = box(sample_interval=0.01, energy=True)
     dtc, _ = critical_time_step(build_model(to_si(parse_scene(scene))))
     scene["run"]["time_step"] = 10.0 * dtc
     out = tmp_path / "blowup.h5"
-    with pytest.raises(tsunami2d.NumericalInstability) as info:
+    with pytest.raises(ValidationError) as info:
         tsunami2d.simulate(scene, out=out)
-    report = info.value.report
-    for key in ("quantity", "time_step", "fix"):
-        assert key in report, key
-    assert report["time_step"] == pytest.approx(10.0 * dtc)
-    assert isinstance(report["fix"], str) and report["fix"]
-    r = tsunami2d.open_result(out)
-    assert r.status == "incomplete"
-    assert r.diagnosis is not None and json.loads(r.diagnosis)["quantity"] == report["quantity"]
-    assert r.summary["status"] == "incomplete"
+    (err,) = info.value.errors()
+    assert err["loc"] == ("run", "time_step")
+    assert f"{dtc:.4g} s" in err["msg"] and '"auto"' in err["msg"]
+    assert not out.exists() and not list(tmp_path.iterdir())
+    with pytest.raises(ValidationError):
+        tsunami2d.estimate(scene)  # the estimate of a run that would be refused says so
+    scene["run"]["time_step"] = dtc  # the limit itself is accepted
+    assert tsunami2d.estimate(scene).dt == dtc
 
 
 def seed_scene(duration: float, turn_on_max: float) -> dict[str, Any]:

@@ -137,3 +137,67 @@ def test_seed_case_without_damping_keeps_its_energy(tmp_path: Any) -> None:
     assert summary.status == "complete"
     assert summary.recorders["energy"]["max_balance_error_fraction"] < 0.005
     assert math.isfinite(summary.recorders["walls/cliff"]["peak_normal_force"])
+
+
+def test_user_time_step_beyond_the_stable_limits_is_refused(tmp_path: Any) -> None:
+    """A fixed step above the critical step sqrt(m/k), or one in which a 1000 ft/s impactor
+    would travel more than half the smallest radius, is refused at start: a ValidationError
+    at run.time_step with the limit and the fix, nothing written."""
+    from pydantic import ValidationError
+
+    from tsunami2d.model import build_model
+    from tsunami2d.scene import parse_scene, to_si
+
+    sc = basin()
+    sc["materials"]["rock"] = {"unit_weight": 150.0, "normal_stiffness": 1e7}
+    sc["bodies"].append({"name": "meteor", "material": "rock", "role": "impactor",
+                         "hold_during_turn_on": True, "discs": [[100, 70, 4.0]]})  # fmt: skip
+    sc["disturbances"] = [{"kind": "impact", "body": "meteor", "velocity": [0.0, -1000.0]}]
+    est = tsunami2d.estimate(sc)
+    r_min = float(build_model(to_si(parse_scene(sc))).r.min())  # m
+    v = 1000.0 * FT  # m/s
+    # Below the critical step but 0.6 r_min of travel per step (the refusal is at 0.5).
+    dt_kin = 0.6 * r_min / v
+    assert dt_kin < est.dt_critical
+    for dt, words in ((10.0 * est.dt_critical, "critical time step"),
+                      (dt_kin, "smallest radius")):  # fmt: skip
+        sc["run"]["time_step"] = dt
+        out = tmp_path / "refused.h5"
+        with pytest.raises(ValidationError) as info:
+            tsunami2d.simulate(sc, out=out)
+        errors = info.value.errors()  # 10x the critical step breaks both limits
+        assert all(e["loc"] == ("run", "time_step") for e in errors)
+        assert any(words in e["msg"] for e in errors)
+        assert all("at most" in e["msg"] for e in errors)  # the fix: an accepted step
+        assert not out.exists()
+
+
+def test_user_time_step_accepted_yet_unstable_stops_with_a_diagnosis(tmp_path: Any) -> None:
+    """Deliberately too large a user time step that the start check lets through: 0.95 of
+    the critical step, for two discs glued by cohesion one on the other (their shear-and-spin
+    mode, omega = sqrt(6 k/m), is unstable above 0.82 of it). The watchdog stops the run with
+    a diagnosis naming the quantity, the time step and a fix; the partial results stay
+    readable, marked incomplete, with the same diagnosis."""
+    import json
+
+    m = 1000.0 * math.pi * 0.1**2  # kg, a 0.1 m disc of unit thickness
+    k = 0.5e6  # N/m, two coatings of 1e6 in series
+    mat = {"density": 1000.0, "normal_stiffness": 1e6, "shear_stiffness": 1e6,
+           "friction_angle": 30.0, "cohesion": 1e7}  # fmt: skip
+    sc = {"materials": {"m": mat},
+          "bodies": [{"name": "pair", "material": "m", "role": "rock",
+                      "discs": [[0.5, 0.1, 0.1], [0.501, 0.3, 0.1]]}],
+          "elements": [{"name": "floor", "material": "m",
+                        "corners": [[-1, -0.2], [3, -0.2], [3, 0], [-1, 0]]}],
+          "run": {"duration": 2.0, "time_step": 0.95 * math.sqrt(m / k),
+                  "turn_on": {"skip": True}},
+          "outputs": {"sample_interval": 0.01, "energy": True}}  # fmt: skip
+    out = tmp_path / "blowup.h5"
+    with pytest.raises(tsunami2d.NumericalInstability) as info:
+        tsunami2d.simulate(sc, out=out)
+    report = info.value.report
+    assert report["time_step"] == pytest.approx(0.95 * math.sqrt(m / k))
+    assert report["time"] < 2.0 and isinstance(report["fix"], str) and report["fix"]
+    r = tsunami2d.open_result(out)
+    assert r.status == "incomplete" and r.summary["status"] == "incomplete"
+    assert r.diagnosis is not None and json.loads(r.diagnosis)["quantity"] == report["quantity"]
