@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING, Any
 from ._version import __version__
 
 if TYPE_CHECKING:
-    from ._async import AsyncClient, AsyncJob, AsyncJobs
+    from ._async import AsyncClient, AsyncJob, AsyncJobs, AsyncSweep
     from ._job import JobInfo
-    from ._sync import Client, Job, Jobs
+    from ._sync import Client, Job, Jobs, Sweep
     from .errors import (
         APIError,
         BadRequest,
@@ -57,6 +57,8 @@ if TYPE_CHECKING:
         PlanTerm,
         Runup,
         ShoreRunup,
+        SweepPoint,
+        SweepTable,
         WallForces,
         WallSeries,
         WallSummary,
@@ -68,6 +70,7 @@ _EXPORTS = {
     "AsyncClient": "._async",
     "AsyncJob": "._async",
     "AsyncJobs": "._async",
+    "AsyncSweep": "._async",
     "BadRequest": ".errors",
     "Client": "._sync",
     "Conflict": ".errors",
@@ -77,6 +80,9 @@ _EXPORTS = {
     "FieldError": ".errors",
     "Gauges": ".results",
     "Job": "._sync",
+    "Sweep": "._sync",
+    "SweepPoint": ".results",
+    "SweepTable": ".results",
     "JobDismissed": ".errors",
     "JobFailed": ".errors",
     "JobInfo": "._job",
@@ -120,6 +126,7 @@ __all__ = [
     "AsyncClient",
     "AsyncJob",
     "AsyncJobs",
+    "AsyncSweep",
     "BadRequest",
     "Client",
     "Conflict",
@@ -143,6 +150,9 @@ __all__ = [
     "Runup",
     "ServerError",
     "ShoreRunup",
+    "Sweep",
+    "SweepPoint",
+    "SweepTable",
     "Timeout",
     "Tsunami2DError",
     "Unauthorized",

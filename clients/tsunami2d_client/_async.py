@@ -20,7 +20,7 @@ import httpx
 from . import _ops
 from ._core import Action, BaseClient, Call, Outcome, Program, Sink, Sleep, exchange
 from ._job import JobInfo
-from .results import Energy, Gauges, Plan, Runup, WallForces
+from .results import Energy, Gauges, Plan, Runup, SweepTable, WallForces
 
 T = TypeVar("T")
 
@@ -53,6 +53,18 @@ class AsyncClient(BaseClient[httpx.AsyncBaseTransport]):
         """See :meth:`Client.run`."""
         job = await self.submit(scene, idempotency_key=idempotency_key, validate=validate)
         return await job.wait(timeout=timeout, progress=progress)
+
+    async def sweep(
+        self,
+        scene: Any,
+        grid: Any,
+        *,
+        idempotency_key: str | bool = True,
+        validate: bool | None = None,
+    ) -> AsyncSweep:
+        """See :meth:`Client.sweep`."""
+        info = await self._call(_ops.submit_sweep(scene, grid, idempotency_key, validate))
+        return AsyncSweep(self, info)
 
     async def close(self) -> None:
         await self._http.aclose()
@@ -105,7 +117,10 @@ class AsyncJobs:
 
     async def get(self, job_id: str) -> AsyncJob:
         """See :meth:`Jobs.get`."""
-        return AsyncJob(self._client, await self._client._call(_ops.get_job(job_id)))
+        info = await self._client._call(_ops.get_job(job_id))
+        if info.get("processID") == _ops.SWEEP_PROCESS_ID:
+            return AsyncSweep(self._client, info)
+        return AsyncJob(self._client, info)
 
     async def cancel(self, job_id: str) -> AsyncJob:
         """See :meth:`Jobs.cancel`."""
@@ -168,3 +183,21 @@ class AsyncJob(JobInfo):
 
     async def download(self, path: str | os.PathLike[str] | None = None) -> Path:
         return await self._client._call(_ops.download(self.id, path))
+
+
+class AsyncSweep(AsyncJob):
+    """A parameter sweep seen through an :class:`AsyncClient` (see :class:`Sweep`)."""
+
+    async def table(self) -> SweepTable:
+        return await self._client._call(_ops.sweep_table(self.id))
+
+    async def csv(self, output: str = "sweep") -> str:
+        if output != "sweep":
+            raise ValueError("a sweep's CSV output is 'sweep'")
+        return await self._client._call(_ops.sweep_csv(self.id))
+
+    async def plot(self, path: str | os.PathLike[str] | None = None) -> Path:
+        return await self._client._call(_ops.sweep_plot(self.id, path))
+
+    async def points(self) -> builtins.list[AsyncJob]:
+        return [await self._client.jobs.get(p.job_id) for p in await self.table()]

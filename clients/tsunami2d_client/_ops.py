@@ -15,9 +15,10 @@ import httpx
 from . import _scenes
 from ._core import Call, Options, Program, Sleep, exchange
 from .errors import JobDismissed, JobFailed, Timeout, Tsunami2DError, retry_after_seconds
-from .results import Energy, Gauges, Plan, Runup, WallForces
+from .results import Energy, Gauges, Plan, Runup, SweepTable, WallForces
 
 PROCESS_ID = "tsunami2d"
+SWEEP_PROCESS_ID = "tsunami2d-sweep"
 #: Job states after which nothing changes any more.
 FINISHED = frozenset({"successful", "failed", "dismissed"})
 #: Polling of job.wait(): first after 0.25 s, then 1.5 times longer each time, at most 2 s.
@@ -74,6 +75,80 @@ def submit(scene: Any, idempotency_key: str | bool, validate: bool | None) -> Ca
         content=_scenes.encode({"inputs": {"scene": data}}),
         headers=headers,
     )
+
+
+def check_grid(grid: Any) -> dict[str, Any]:
+    """The grid as a JSON object, checked for what needs no scene: a non-empty mapping of
+    dotted paths to a non-empty list of values or a range ``{"start", "stop", "num"|"step"}``
+    (the service checks the paths against the scene; ValueError here)."""
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError("the grid is a non-empty mapping {dotted path: values or range}")
+    out: dict[str, Any] = {}
+    for path, values in grid.items():
+        if not isinstance(path, str) or not path or "" in path.split("."):
+            raise ValueError(f"grid key {path!r}: a dotted path like run.duration is required")
+        if isinstance(values, range):
+            values = list(values)
+        elif not isinstance(values, (list, dict)):
+            try:  # numpy arrays, tuples, generators
+                values = [v.item() if hasattr(v, "item") else v for v in values]
+            except TypeError:
+                raise ValueError(
+                    f"grid {path}: give a list of values or a range {{start, stop, num}}"
+                ) from None
+        if isinstance(values, list) and not values:
+            raise ValueError(f"grid {path}: the list of values is empty")
+        out[path] = values
+    return out
+
+
+def submit_sweep(
+    scene: Any, grid: Any, idempotency_key: str | bool, validate: bool | None
+) -> Call[dict[str, Any]]:
+    """POST /processes/tsunami2d-sweep/execution: the statusInfo of the new sweep."""
+    data = _scenes.load(scene)
+    if validate is not False:
+        _scenes.validate(data, required=validate is True)
+    headers = {"Prefer": "respond-async"}
+    if idempotency_key is True:
+        headers["Idempotency-Key"] = str(uuid.uuid4())
+    elif isinstance(idempotency_key, str):
+        headers["Idempotency-Key"] = idempotency_key
+    return Call(
+        "POST",
+        f"/processes/{SWEEP_PROCESS_ID}/execution",
+        _object,
+        content=_scenes.encode({"inputs": {"scene": data, "grid": check_grid(grid)}}),
+        headers=headers,
+    )
+
+
+def sweep_table(job_id: str) -> Call[SweepTable]:
+    """GET /jobs/{jobID}/results/sweep: the table of a finished sweep."""
+    return Call(
+        "GET", job_path(job_id, "results", "sweep"), lambda r: SweepTable.from_json(_object(r))
+    )
+
+
+def sweep_document(job_id: str) -> Call[dict[str, Any]]:
+    """The sweep table as the service's JSON document."""
+    return Call("GET", job_path(job_id, "results", "sweep"), _object)
+
+
+def sweep_csv(job_id: str) -> Call[str]:
+    """The sweep table as the service's CSV."""
+    return Call(
+        "GET", job_path(job_id, "results", "sweep"), lambda r: r.text, params=(("format", "csv"),)
+    )
+
+
+def sweep_plot(job_id: str, path: str | os.PathLike[str] | None) -> Call[Path]:
+    """GET /jobs/{jobID}/results/sweep-plot (PNG) into ``path`` (default
+    ``./<jobID>-runup.png``; a directory: ``<dir>/<jobID>-runup.png``)."""
+    target = Path(path) if path is not None else Path(f"{job_id}-runup.png")
+    if target.is_dir():
+        target = target / f"{job_id}-runup.png"
+    return Call("GET", job_path(job_id, "results", "sweep-plot"), lambda r: target, save_to=target)
 
 
 def get_job(job_id: str) -> Call[dict[str, Any]]:

@@ -18,7 +18,7 @@ import httpx
 from . import _ops
 from ._core import Action, BaseClient, Call, Outcome, Program, Sink, Sleep, exchange
 from ._job import JobInfo
-from .results import Energy, Gauges, Plan, Runup, WallForces
+from .results import Energy, Gauges, Plan, Runup, SweepTable, WallForces
 
 T = TypeVar("T")
 
@@ -67,6 +67,24 @@ class Client(BaseClient[httpx.BaseTransport]):
         """:meth:`submit` then :meth:`Job.wait`: the successful job (or JobFailed, ...)."""
         job = self.submit(scene, idempotency_key=idempotency_key, validate=validate)
         return job.wait(timeout=timeout, progress=progress)
+
+    def sweep(
+        self,
+        scene: Any,
+        grid: Any,
+        *,
+        idempotency_key: str | bool = True,
+        validate: bool | None = None,
+    ) -> Sweep:
+        """Submit a parameter sweep: ``scene`` (as for :meth:`submit`) run at every point of
+        ``grid``, a mapping of dotted paths into the scene (``"run.duration"``,
+        ``"materials.water.density"``, ``"bodies.rock.fill.radius"``) to a list of values or
+        a range ``{"start": a, "stop": b, "num": n}`` (or ``"step": h``); the sweep is their
+        Cartesian product, one job per point. Returns the :class:`Sweep` (wait for it, then
+        read its :meth:`Sweep.table`). A bad path or an empty list is a
+        :class:`ValidationFailed` from the service (422, with the location)."""
+        info = self._call(_ops.submit_sweep(scene, grid, idempotency_key, validate))
+        return Sweep(self, info)
 
     def close(self) -> None:
         self._http.close()
@@ -118,8 +136,12 @@ class Jobs:
         self._client = client
 
     def get(self, job_id: str) -> Job:
-        """The job ``job_id`` (NotFound if there is none, or it is someone else's)."""
-        return Job(self._client, self._client._call(_ops.get_job(job_id)))
+        """The job ``job_id`` (NotFound if there is none, or it is someone else's); a
+        :class:`Sweep` if it is one."""
+        info = self._client._call(_ops.get_job(job_id))
+        if info.get("processID") == _ops.SWEEP_PROCESS_ID:
+            return Sweep(self._client, info)
+        return Job(self._client, info)
 
     def cancel(self, job_id: str) -> Job:
         """Dismiss the job ``job_id``: see :meth:`Job.cancel`."""
@@ -200,3 +222,28 @@ class Job(JobInfo):
         ``<dir>/<id>.h5``) and return the path; read it with ``tsunami2d.open_result``. A
         failed job gives its partial file (status ``incomplete``)."""
         return self._client._call(_ops.download(self.id, path))
+
+
+class Sweep(Job):
+    """A parameter sweep (process ``tsunami2d-sweep``): a job whose progress is the mean of
+    its points' and which is successful once every point has finished and one succeeded;
+    ``cancel()`` dismisses every point with it."""
+
+    def table(self) -> SweepTable:
+        """Every point's parameters, status, max run-up and inundation per shore (m) and peak
+        wall forces (N/m)."""
+        return self._client._call(_ops.sweep_table(self.id))
+
+    def csv(self, output: str = "sweep") -> str:
+        """The table as the service's CSV."""
+        if output != "sweep":
+            raise ValueError("a sweep's CSV output is 'sweep'")
+        return self._client._call(_ops.sweep_csv(self.id))
+
+    def plot(self, path: str | os.PathLike[str] | None = None) -> Path:
+        """Save the PNG of the maximum run-up against each swept parameter; its path."""
+        return self._client._call(_ops.sweep_plot(self.id, path))
+
+    def points(self) -> builtins.list[Job]:
+        """The point jobs of the finished sweep, in grid order (their results as any job's)."""
+        return [self._client.jobs.get(p.job_id) for p in self.table()]

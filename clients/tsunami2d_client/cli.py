@@ -1,4 +1,4 @@
-"""``tsunami2d submit | status | fetch | cancel``: the job service from the command line.
+"""``tsunami2d submit | sweep | status | fetch | cancel``: the job service from the command line.
 
 Subcommands of the engine's ``tsunami2d`` command, registered through the entry-point group
 ``tsunami2d.commands`` (``register``); ``python -m tsunami2d_client`` runs the same commands
@@ -27,7 +27,7 @@ EXIT_ERROR, EXIT_USAGE, EXIT_FAILED, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
 def register(subparsers: Any) -> None:
-    """Add ``submit``, ``status``, ``fetch`` and ``cancel`` to ``subparsers``."""
+    """Add ``submit``, ``sweep``, ``status``, ``fetch`` and ``cancel`` to ``subparsers``."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
         "--server",
@@ -59,6 +59,36 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--no-validate", action="store_true", help="skip the local validation")
     p.add_argument("--json", action="store_true", help="print the statusInfo as JSON")
+
+    p = command(
+        "sweep",
+        _sweep,
+        "run a parameter sweep of a scene on the job service",
+        "Submit SCENE at every point of a parameter grid (the Cartesian product of the "
+        "--param values) and print the sweep id (stdout); with --wait, follow it and print "
+        "each point's parameters, maximum run-up and peak wall forces.",
+    )
+    p.add_argument("scene", help="base scene JSON file")
+    p.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="PATH=VALUES",
+        help="a dotted path into the scene and its values: a comma-separated list "
+        "(run.duration=10,20,30), a range START:STOP:NUM (materials.water.density="
+        '950:1050:3, both ends included) or JSON ([1, 2] or {"start": 1, "stop": 2, '
+        '"step": 0.5}); repeatable',
+    )
+    p.add_argument("--grid", type=Path, metavar="FILE", help="the grid as a JSON file")
+    p.add_argument("--wait", action="store_true", help="wait for the sweep to finish")
+    p.add_argument("--timeout", type=float, help="with --wait: give up after this many seconds")
+    p.add_argument("--no-progress", action="store_true", help="with --wait: no progress bar")
+    p.add_argument("--csv", type=Path, metavar="FILE", help="with --wait: write the table as CSV")
+    p.add_argument("--plot", type=Path, metavar="FILE", help="with --wait: save the run-up plot")
+    p.add_argument("--idempotency-key", metavar="KEY", help="the same key returns the same sweep")
+    p.add_argument("--no-validate", action="store_true", help="skip the local validation")
+    p.add_argument("--json", action="store_true", help="print the statusInfo (and table) as JSON")
 
     p = command(
         "status",
@@ -207,6 +237,87 @@ def _submit(client: Client, args: argparse.Namespace) -> int:
             print("\n".join(summary_lines(job)))
     if args.json:
         print(json.dumps(job.raw, indent=1))
+    return 0
+
+
+def parse_param(text: str) -> tuple[str, Any]:
+    """``PATH=VALUES`` of ``tsunami2d sweep --param`` -> (path, list of values or range)."""
+    path, sep, values = text.partition("=")
+    path, values = path.strip(), values.strip()
+    if not sep or not path or not values:
+        raise ValueError(f"--param {text!r}: give PATH=VALUES, e.g. run.duration=10,20")
+    if values[0] in "[{":
+        try:
+            return path, json.loads(values)
+        except ValueError as exc:
+            raise ValueError(f"--param {path}: not valid JSON: {exc}") from None
+    parts = values.split(":")
+    if len(parts) == 3:
+        try:
+            start, stop, num = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise ValueError(f"--param {path}: a range is START:STOP:NUM, e.g. 1:2:5") from None
+        return path, {"start": start, "stop": stop, "num": num}
+
+    def one(v: str) -> Any:
+        try:
+            return json.loads(v)
+        except ValueError:
+            return v  # a bare word: a string (a material or packing name)
+
+    return path, [one(v.strip()) for v in values.split(",") if v.strip()]
+
+
+def sweep_lines(table: Any) -> list[str]:
+    """One line per point of a sweep table: parameters, status, run-up and wall maxima."""
+    lines = []
+    for p in table:
+        params = ", ".join(f"{k}={v}" for k, v in p.parameters.items())
+        parts = [f"#{p.point:<3} {params}  {p.status}"]
+        parts += [f"run-up {k} {_num(v, 'm')}" for k, v in p.max_runup.items()]
+        parts += [f"wall {k} {_num(v, 'N/m')}" for k, v in p.peak_normal_force.items()]
+        lines.append("; ".join(parts))
+    return lines
+
+
+@_guarded
+def _sweep(client: Client, args: argparse.Namespace) -> int:
+    grid: dict[str, Any] = {}
+    if args.grid is not None:
+        grid.update(json.loads(args.grid.read_text(encoding="utf-8")))
+    for text in args.param:
+        path, values = parse_param(text)
+        grid[path] = values
+    if not grid:
+        print("error: give the grid with --param PATH=VALUES or --grid FILE", file=sys.stderr)
+        return EXIT_USAGE
+    sweep = client.sweep(
+        args.scene,
+        grid,
+        idempotency_key=args.idempotency_key or True,
+        validate=False if args.no_validate else None,
+    )
+    print(sweep.id, flush=True)
+    points = (sweep.estimate or {}).get("points", "?")
+    print(f"submitted to {client.base_url}: sweep {sweep.id} of {points} points", file=sys.stderr)
+    table = None
+    if args.wait:
+        sweep.wait(timeout=args.timeout, progress=not args.no_progress)
+        table = sweep.table()
+        if not args.json:
+            print("\n".join(sweep_lines(table)))
+        if args.csv is not None:
+            args.csv.write_text(sweep.csv(), encoding="utf-8")
+            print(args.csv, file=sys.stderr)
+        if args.plot is not None and "sweep-plot" in sweep.outputs():
+            print(sweep.plot(args.plot), file=sys.stderr)
+    if args.json:
+        doc: dict[str, Any] = {"sweep": sweep.raw}
+        if table is not None:
+            from . import _ops
+
+            doc["table"] = client._call(_ops.sweep_document(sweep.id))
+        print(json.dumps(doc, indent=1))
     return 0
 
 

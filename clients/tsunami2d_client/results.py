@@ -24,6 +24,8 @@ __all__ = [
     "PlanTerm",
     "Runup",
     "ShoreRunup",
+    "SweepPoint",
+    "SweepTable",
     "WallForces",
     "WallSeries",
     "WallSummary",
@@ -299,3 +301,68 @@ class Plan:
         }
         version = doc.get("engine_version")
         return cls(terms, doc.get("estimate"), None if version is None else str(version))
+
+
+# -- sweeps ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SweepPoint:
+    """One point of a sweep: its index, child job, status, the parameter values (dotted path
+    -> value, in the scene's own units) and, if successful, per shore the maximum run-up and
+    inundation (m) and per wall the peak normal and horizontal force (N/m); NaN where not
+    recorded."""
+
+    point: int
+    job_id: str
+    status: str
+    parameters: dict[str, Any]
+    max_runup: dict[str, float]
+    max_inundation: dict[str, float]
+    peak_normal_force: dict[str, float]
+    peak_horizontal_force: dict[str, float]
+    message: str = ""
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> SweepPoint:
+        runup = doc.get("runup") or {}
+        walls = doc.get("walls") or {}
+        return cls(
+            point=int(doc.get("point") or 0),
+            job_id=str(doc.get("jobID")),
+            status=str(doc.get("status")),
+            parameters=dict(doc.get("parameters") or {}),
+            max_runup={k: _f(v.get("max_elevation")) for k, v in runup.items()},
+            max_inundation={k: _f(v.get("max_inundation")) for k, v in runup.items()},
+            peak_normal_force={k: _f(v.get("peak_normal_force")) for k, v in walls.items()},
+            peak_horizontal_force={k: _f(v.get("peak_horizontal_force")) for k, v in walls.items()},
+            message=str(doc.get("message") or ""),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SweepTable:
+    """The table of a finished sweep: the swept ``parameters`` (dotted paths) and one
+    :class:`SweepPoint` per point, in grid order (the last path varies fastest)."""
+
+    parameters: list[str]
+    points: list[SweepPoint]
+    units: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> SweepTable:
+        return cls(
+            [str(p) for p in doc.get("parameters") or []],
+            [SweepPoint.from_json(p) for p in doc.get("points") or []],
+            _units(doc),
+        )
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __iter__(self) -> Iterator[SweepPoint]:
+        return iter(self.points)
+
+    def column(self, path: str) -> list[Any]:
+        """The values of one swept parameter, point by point."""
+        return [p.parameters.get(path) for p in self.points]
