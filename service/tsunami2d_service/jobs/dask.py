@@ -146,6 +146,8 @@ class DaskResult:
     files: dict[str, bytes] = field(default_factory=dict)
     worker: str = ""
     seconds: float = 0.0
+    job_id: str = ""
+    attempt: int = 0
 
 
 def run_dask_task(task: Task, numba_threads: int | None = None) -> DaskResult:
@@ -171,7 +173,9 @@ def run_dask_task(task: Task, numba_threads: int | None = None) -> DaskResult:
             for p in sorted(run_dir.iterdir()):
                 if p.is_file() and not p.name.startswith("."):
                     files[p.name] = p.read_bytes()
-        return DaskResult(outcome, files, channel.address, time.perf_counter() - t0)
+        return DaskResult(
+            outcome, files, channel.address, time.perf_counter() - t0, task.job_id, task.attempt
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -414,6 +418,12 @@ class DaskExecutor(Executor):
                     "it is queued again"
                 )
             result: DaskResult = f.result(timeout=300)
+            if (result.job_id, result.attempt) != (task.job_id, task.attempt):
+                # A worker still running an earlier attempt under the same key (the job id)
+                # handed that one's result over: not this attempt's, run it again.
+                raise RunLost(
+                    f"the cluster returned attempt {result.attempt} for attempt {task.attempt}"
+                )
             outcome = result.outcome
             if outcome.status == "successful":
                 store_files(Path(task.job_dir), result.files)
