@@ -1,5 +1,7 @@
 # syntax=docker/dockerfile:1
-# The Tsunami2D job service (tsunami2d serve) with the embedded SQLite queue and local workers.
+# The Tsunami2D job service (tsunami2d serve) with the embedded SQLite queue and local workers;
+# the same image runs a Dask scheduler or worker (`dask scheduler`, `dask worker ...`: the
+# compose profile "dask", docs/dask.md), with the plot extra for the sweep plots.
 # Build from the repository root:   docker build -f docker/Dockerfile -t tsunami2d-service .
 # or with compose:                  docker compose -f docker/compose.yaml up --build
 FROM python:3.11-slim
@@ -30,7 +32,7 @@ COPY pyproject.toml README.md ./
 COPY engine ./engine
 COPY service ./service
 COPY clients ./clients
-RUN pip install ".[service]" && rm -rf /src/build
+RUN pip install ".[service,dask,plot]" && rm -rf /src/build
 
 USER tsunami
 WORKDIR /home/tsunami
