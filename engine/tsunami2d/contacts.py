@@ -3,7 +3,12 @@
 Contract (sign convention stated here once; the paper takes tension positive, we report the
 normal force as a compressive magnitude fn >= 0, the same law):
 - Normal: fn = kn * overlap - cn * vn, clipped at 0 (no tension; a dashpot cannot pull).
-  vn > 0 is separation. cn = 2 zeta_n sqrt(m_eff kn).
+  vn > 0 is separation. cn = 2 zeta_n sqrt(m_eff kn); the shear dashpot cs = 2 zeta_s
+  sqrt(m_eff ks). With ``mass_dashpot`` the tables zeta_n, zeta_s hold instead rates gamma_n,
+  gamma_s (1/s) and cn = m_eff gamma_n, cs = m_eff gamma_s: the dashpot of LAMMPS
+  gran/hooke/history and fix wall/gran (with its ``limit_damping``, which clips tension the same
+  way), for a like-for-like comparison (benchmarks/vs_lammps.py). m_eff = mi mj / (mi + mj) for a
+  pair, the disc's mass against an element.
 - Shear: a spring on the accumulated tangential displacement, s += ks * vt * dt (incremental,
   so the scalar rides with the contact as it rotates), plus a dashpot cs * vt; the total
   |s + cs vt| is capped by the strength c * A + fn * tan(phi) (or a curved envelope tau(sigma)
@@ -98,6 +103,7 @@ def disc_pairs(
     fy,
     tq,
     diss,
+    mass_dashpot=False,
 ):
     """Forces of every listed disc pair. Writes the pair force on the first disc (pfx, pfy) and
     the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq)."""
@@ -137,7 +143,10 @@ def disc_pairs(
             cn = 0.0
             if damped:
                 meff = 1.0 / (inv_m[i] + inv_m[j])
-                cn = 2.0 * zn_t[mi, mj] * math.sqrt(meff * kn)
+                if mass_dashpot:
+                    cn = zn_t[mi, mj] * meff
+                else:
+                    cn = 2.0 * zn_t[mi, mj] * math.sqrt(meff * kn)
                 fn -= cn * vn
             if fn < 0.0:
                 fn = 0.0
@@ -150,7 +159,10 @@ def disc_pairs(
                 ks = ks_t[mi, mj]
                 cs = 0.0
                 if damped:
-                    cs = 2.0 * zs_t[mi, mj] * math.sqrt(meff * ks)
+                    if mass_dashpot:
+                        cs = zs_t[mi, mj] * meff
+                    else:
+                        cs = 2.0 * zs_t[mi, mj] * math.sqrt(meff * ks)
                 fmax = shear_strength(
                     fn,
                     min(ri, r[j]),
@@ -264,6 +276,7 @@ def disc_elements(
     tq,
     diss,
     work,
+    mass_dashpot=False,
 ):
     """Add disc-element contact forces to each disc's sum. With ``store``, keep each contact's
     force on the disc and its point for wall-force recorders. ``work`` accumulates the work
@@ -299,7 +312,10 @@ def disc_elements(
             cn = 0.0
             if damped:
                 meff = 1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0
-                cn = 2.0 * zn_t[mi, me] * math.sqrt(meff * kn)
+                if mass_dashpot:
+                    cn = zn_t[mi, me] * meff
+                else:
+                    cn = 2.0 * zn_t[mi, me] * math.sqrt(meff * kn)
                 fn -= cn * vn
             if fn < 0.0:
                 fn = 0.0
@@ -312,7 +328,10 @@ def disc_elements(
                 ks = ks_t[mi, me]
                 cs = 0.0
                 if damped:
-                    cs = 2.0 * zs_t[mi, me] * math.sqrt(meff * ks)
+                    if mass_dashpot:
+                        cs = zs_t[mi, me] * meff
+                    else:
+                        cs = 2.0 * zs_t[mi, me] * math.sqrt(meff * ks)
                 fmax = shear_strength(
                     fn,
                     ri,

@@ -276,11 +276,14 @@ def run_steps(
     y_ref,
     disp2,
     kin,
+    mass_dashpot=False,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, contact forces, gather + kick + drift)
     without returning to Python. Returns (steps done, drift pending, lists stale): it stops
     early, before computing forces on stale lists, as soon as a disc has moved more than half
-    the skin since the lists were built; the caller rebuilds them and calls again."""
+    the skin since the lists were built; the caller rebuilds them and calls again.
+    ``mass_dashpot`` reads the dashpot tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS
+    convention, see :mod:`tsunami2d.contacts`); by default they are damping ratios."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     gx = 0.0
     gy = -g
@@ -326,6 +329,7 @@ def run_steps(
             fy,
             tq,
             diss,
+            mass_dashpot,
         )
         if has_elements:
             contacts.disc_elements(
@@ -361,6 +365,7 @@ def run_steps(
                 tq,
                 diss,
                 work,
+                mass_dashpot,
             )
         hold = stop_before_drift and done == nsteps - 1
         gather_kick_drift(
