@@ -629,6 +629,7 @@ def main() -> None:
     ap.add_argument("--min-time", type=float, default=5.0, help="loop time per run, s")
     ap.add_argument("--check-steps", type=int, default=2000)
     ap.add_argument("--check-only", action="store_true")
+    ap.add_argument("--no-compile", action="store_true", help="skip the cold-compile timing")
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--engine-worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--bed", type=Path, help=argparse.SUPPRESS)
@@ -657,8 +658,9 @@ def main() -> None:
         sys.exit(1)
     if args.check_only:
         return
-    cold = cold_compile_seconds(tile, workdir)
-    print(f"engine cold start (empty cache, compile all kernels): {cold:.1f} s")
+    if not args.no_compile:
+        cold = cold_compile_seconds(tile, workdir)
+        print(f"engine cold start (empty cache, compile all kernels): {cold:.1f} s")
     timing(args, tile, workdir)
 
 
