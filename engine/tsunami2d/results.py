@@ -599,7 +599,9 @@ class WallForces:
 
     ``time`` (nt,) s; ``force`` (nt, 2) N/m, x and y resultant; ``force_nt`` (nt, 2) N/m, normal
     and tangential to the face (normal along ``face_normal``); ``moment`` (nt,) N·m/m about
-    ``moment_point`` ([x, y] m); ``face_normal`` ([nx, ny], unit vector).
+    ``moment_point`` ([x, y] m); ``face_normal`` ([nx, ny], unit vector); ``pressure``
+    (nt, nbins) N/m, the normal push on each height bin of the face (divide by the bin height
+    for a pressure in Pa), with ``pressure_bin_edges`` (nbins + 1,) m; None if not recorded.
     """
 
     time: np.ndarray
@@ -608,6 +610,8 @@ class WallForces:
     moment: np.ndarray
     moment_point: np.ndarray
     face_normal: np.ndarray
+    pressure: np.ndarray | None = None
+    pressure_bin_edges: np.ndarray | None = None
 
     @property
     def peak_normal(self) -> tuple[float, float]:
@@ -930,6 +934,11 @@ def _read_walls(f: h5py.File) -> dict[str, WallForces]:
             continue
         s, t, _ = got
         n = len(t)
+        bins = _read_series(group, "pressure")
+        edges = group.attrs.get("pressure_bin_edges")
+        pressure = None
+        if bins is not None and edges is not None and len(bins.value) >= n:
+            pressure = np.asarray(bins.value)[:n].reshape(n, -1)
         out[name] = WallForces(
             time=t,
             force=s["force"].value.reshape(n, 2) if "force" in s else _nan_like(n, (2,)),
@@ -937,6 +946,8 @@ def _read_walls(f: h5py.File) -> dict[str, WallForces]:
             moment=s["moment"].value.reshape(n) if "moment" in s else _nan_like(n),
             moment_point=_attr_vector(group, "moment_point", 2),
             face_normal=_attr_vector(group, "face_normal", 2),
+            pressure=pressure,
+            pressure_bin_edges=None if pressure is None else np.asarray(edges, dtype=float),
         )
     return out
 

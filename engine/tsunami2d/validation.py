@@ -1,0 +1,332 @@
+"""Reference cases: scenes with a published answer, and how a result is measured against it.
+
+Each case has a scene builder (SI, dimensionless inputs: resolution as depth over disc radius,
+numerical sound speed over the long-wave speed sqrt(g h)), a measurement of a finished result,
+and the reference with its source. The test suite runs them coarse; ``benchmarks/validation.py``
+and ``benchmarks/accuracy_cost.py`` sweep them finer. See docs/accuracy.md.
+
+References
+----------
+* Hydrostatics: wall thrust 1/2 rho g h^2 per unit width, pressure rho g (h - y).
+* Dam break on a dry bed: Martin, J.C. & Moyce, W.J. (1952) Part IV. An experimental study of
+  the collapse of liquid columns on a rigid horizontal plane. Phil. Trans. R. Soc. A 244,
+  312-324; column n^2 = 2, surge front Z = z / a against T = t sqrt(2 g / a).
+* Ritter, A. (1892) Die Fortpflanzung der Wasserwellen. Z. Ver. Deutsch. Ing. 36, 947-954:
+  ideal dam break of a long reservoir, front speed 2 sqrt(g h0), depth 4/9 h0 at the dam.
+* Long-wave celerity c = sqrt(g h) (Lamb, Hydrodynamics, 1932, section 170).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .results import Result
+
+G = 9.80665
+
+#: Martin & Moyce (1952), n^2 = 2: (T, Z) with T = t sqrt(2 g / a), Z = z / a.
+MARTIN_MOYCE_N2_2 = np.array([
+    (0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995), (3.345, 4.134),
+    (4.034, 4.944), (4.418, 5.881), (5.091, 6.980), (5.685, 7.945), (6.306, 8.966),
+])  # fmt: skip
+
+WATER_DENSITY = 1000.0  # kg/m^3
+
+
+def _stiffness(radius: float, depth: float, sound_ratio: float) -> float:
+    """Normal stiffness (N/m per m of thickness) giving a numerical sound speed
+    c = 2 r sqrt(k / m) of ``sound_ratio`` times sqrt(g h) for discs of ``radius`` (m)."""
+    m = WATER_DENSITY * math.pi * radius * radius
+    c = sound_ratio * math.sqrt(G * depth)
+    return m * (c / (2.0 * radius)) ** 2
+
+
+def _materials(radius: float, depth: float, sound_ratio: float) -> dict[str, Any]:
+    k = _stiffness(radius, depth, sound_ratio)
+    return {
+        "water": {"density": WATER_DENSITY, "normal_stiffness": k},
+        # Walls 10x stiffer than the water: the contact is then governed by the water.
+        "wall": {"density": 2400.0, "normal_stiffness": 10.0 * k},
+    }
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+# --- hydrostatics -------------------------------------------------------------------------
+
+
+def hydrostatic_basin(
+    depth_over_radius: float = 25.0,
+    *,
+    depth: float = 4.0,
+    width_over_depth: float = 2.0,
+    packing: str = "polydisperse",
+    polydispersity: float = 0.4,
+    sound_ratio: float = 60.0,
+    seed: int = 0,
+    safety_factor: float = 0.2,
+    bins: int = 8,
+) -> dict[str, Any]:
+    """A basin ``depth`` (m, as filled) deep against a wall, settled and then sampled for 1 s."""
+    r = depth / depth_over_radius
+    w = width_over_depth * depth
+    h = depth
+    return {
+        "name": "hydrostatic_basin",
+        "materials": _materials(r, depth, sound_ratio),
+        "bodies": [{"name": "water", "material": "water", "role": "water",
+                    "fill": {"polygon": _box(0, 0, w, h), "radius": r, "packing": packing,
+                             "polydispersity": polydispersity if packing == "polydisperse"
+                             else 0.0, "seed": seed}}],
+        "elements": [
+            {"name": "bed", "material": "wall", "corners": _box(-1, -0.5, w + 1, 0)},
+            {"name": "left", "material": "wall", "corners": _box(-1, 0, 0, h + 2)},
+            {"name": "wall", "material": "wall", "role": "structure",
+             "corners": _box(w, 0, w + 1, h + 2)},
+        ],
+        "damping": {"local": {"normal": 0.5}},
+        "run": {"duration": 1.0, "safety_factor": safety_factor,
+                "turn_on": {"max_time": 30.0, "energy_ratio": 1e-7}},
+        "outputs": {"sample_interval": 0.05,
+                    "walls": [{"element": "wall", "design_check": False,
+                               "pressure_bins": bins}],
+                    "frames": {"interval": 1.0, "velocity": False}},
+    }  # fmt: skip
+
+
+@dataclass
+class Hydrostatics:
+    """Measured against 1/2 rho_b g h^2 with the assembly's own bulk density and depth."""
+
+    thrust_ratio: float  # mean wall thrust / (1/2 rho_b g h^2)
+    profile_error: float  # largest |p_bin - p_ref| / (rho_b g h) over the submerged bins
+    depth: float  # m, twice the height of the water's centre of mass
+    bulk_density: float  # kg/m^3, water mass / (width h)
+    packing_fraction: float
+
+
+def measure_hydrostatics(res: Result) -> Hydrostatics:
+    """Thrust and pressure profile of a settled :func:`hydrostatic_basin` result.
+
+    The depth is twice the height of the water's centre of mass above the bed, and the bulk
+    density is the water's mass over width x depth: the weight the bed carries is then exact,
+    whatever the packing fraction of the discs, so the ratio isolates how much of that weight
+    the discs turn sideways (a fluid: all of it, K = 1).
+    """
+    assert res.frames is not None and res.disc_mass is not None
+    scene = res.scene
+    w = float(scene["bodies"][0]["fill"]["polygon"][1][0])
+    pos = res.frames.position[-1]
+    m = res.disc_mass
+    yc = float(np.sum(m * pos[:, 1]) / m.sum())
+    h = 2.0 * yc
+    rho_b = float(m.sum()) / (w * h * float(scene.get("thickness", 1.0)))
+    wall = res.walls["wall"]
+    fn = np.asarray(wall.force_nt)[:, 0]
+    thrust = float(fn.mean())
+    ratio = thrust / (0.5 * rho_b * G * h * h)
+    # Pressure per bin: the bin's force over its height, against rho_b g (h - y) averaged
+    # over the bin's wetted part.
+    edges = np.asarray(wall.pressure_bin_edges)
+    force = np.asarray(wall.pressure).mean(axis=0)
+    errs = []
+    for k in range(edges.size - 1):
+        lo, hi = float(edges[k]), float(edges[k + 1])
+        if hi > h:
+            break  # the bin reaches the (rough) free surface: no clean reference
+        p_ref = rho_b * G * (h - 0.5 * (lo + hi))
+        errs.append(abs(force[k] / (hi - lo) - p_ref) / (rho_b * G * h))
+    phi = float(np.sum(math.pi * np.asarray(res.disc_radius) ** 2)) / (w * h)
+    return Hydrostatics(ratio, max(errs) if errs else math.nan, h, rho_b, phi)
+
+
+# --- dam break ----------------------------------------------------------------------------
+
+
+def dam_break(
+    width_over_radius: float = 20.0,
+    *,
+    width: float = 1.0,
+    height_ratio: float = 2.0,
+    packing: str = "hex",
+    polydispersity: float = 0.2,
+    sound_ratio: float = 20.0,
+    safety_factor: float = 0.2,
+    t_end: float = 6.5,
+    frame_dt: float = 0.1,
+) -> dict[str, Any]:
+    """A column ``width`` (a, m) wide and ``height_ratio`` a high (n^2 = 2) held at the back
+    wall and released at t = 0 onto a dry frictionless bed; frames every ``frame_dt`` in the
+    dimensionless time T = t sqrt(2 g / a) up to ``t_end``."""
+    a = width
+    h = height_ratio * a
+    r = a / width_over_radius
+    scale = math.sqrt(a / (2.0 * G))  # s per unit of T
+    run_out = 12.0 * a
+    return {
+        "name": "dam_break",
+        "materials": _materials(r, h, sound_ratio),
+        "domain": {"xmin": -1.0, "xmax": run_out + 1.0, "ymin": -1.0, "ymax": 3.0 * h,
+                   "on_exit": "remove"},
+        "bodies": [{"name": "column", "material": "water", "role": "water",
+                    "hold_during_turn_on": True,
+                    "fill": {"polygon": _box(0, 0, a, h), "radius": r, "packing": packing,
+                             "polydispersity": polydispersity if packing == "polydisperse"
+                             else 0.0}}],
+        "elements": [
+            {"name": "bed", "material": "wall", "corners": _box(-0.5, -0.2, run_out, 0)},
+            {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 1.5 * h)},
+        ],
+        "disturbances": [{"kind": "release", "bodies": ["column"], "time": 0.0}],
+        "run": {"duration": t_end * scale, "safety_factor": safety_factor,
+                "turn_on": {"skip": True}},
+        "outputs": {"sample_interval": frame_dt * scale,
+                    "frames": {"interval": frame_dt * scale, "velocity": False}},
+    }  # fmt: skip
+
+
+def bulk_front(
+    x: np.ndarray, y: np.ndarray, r: np.ndarray, window: float, height: float, phi: float
+) -> float:
+    """The bulk front (m): the farthest disc edge x_k + r_k such that the discs on the bed
+    (centre y in [0, ``height``]) with centres in the ``window`` behind it hold at least half
+    of a full window's area (``phi`` window height) -- a disc thrown ahead does not count."""
+    on_bed = (y >= 0.0) & (y < height)
+    if not on_bed.any():
+        return math.nan
+    order = np.argsort(x[on_bed], kind="stable")
+    xs, rs = x[on_bed][order], r[on_bed][order]
+    csum = np.r_[0.0, np.cumsum(math.pi * rs * rs)]
+    edge = xs + rs
+    hi = np.searchsorted(xs, edge, side="right")
+    lo = np.searchsorted(xs, edge - window, side="left")
+    full = (csum[hi] - csum[lo]) >= 0.5 * phi * window * height
+    return float(edge[full].max()) if full.any() else math.nan
+
+
+@dataclass
+class DamBreak:
+    """Front history in the dimensionless variables of Martin & Moyce."""
+
+    T: np.ndarray
+    Z: np.ndarray
+    rms_error: float  # RMS of Z - Z_ref over the reference points, in units of a
+    max_error: float  # largest |Z - Z_ref|
+
+
+def measure_dam_break(res: Result) -> DamBreak:
+    """Front Z(T) of a :func:`dam_break` result against Martin & Moyce (n^2 = 2)."""
+    assert res.frames is not None and res.disc_radius is not None
+    col = res.scene["bodies"][0]["fill"]
+    a = float(col["polygon"][1][0])
+    h = float(col["polygon"][2][1])
+    r = np.asarray(res.disc_radius)
+    phi = float(np.sum(math.pi * r * r)) / (a * h)
+    # Cells three diameters wide and one high: a lone disc fills a quarter of one (less than
+    # half of a full cell's phi), two side by side more than half.
+    dmax = 2.0 * float(r.max())
+    scale = math.sqrt(a / (2.0 * G))
+    T = np.asarray(res.frames.time) / scale
+    Z = np.array([
+        bulk_front(p[:, 0], p[:, 1], r, 3.0 * dmax, dmax, phi) / a for p in res.frames.position
+    ])  # fmt: skip
+    ok = np.isfinite(Z)
+    Zi = np.interp(MARTIN_MOYCE_N2_2[:, 0], T[ok], Z[ok])
+    err = Zi - MARTIN_MOYCE_N2_2[:, 1]
+    return DamBreak(T, Z, float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err))))
+
+
+def ritter_reservoir(
+    depth_over_radius: float = 10.0,
+    *,
+    depth: float = 1.0,
+    length_over_depth: float = 8.0,
+    packing: str = "hex",
+    polydispersity: float = 0.2,
+    sound_ratio: float = 20.0,
+    safety_factor: float = 0.2,
+    t_end: float = 3.0,
+) -> dict[str, Any]:
+    """A long reservoir ``depth`` (h0, m) deep and ``length_over_depth`` h0 long, released at
+    t = 0 (the dam at x = L vanishes); frames every 0.1 in t sqrt(g / h0) up to ``t_end``,
+    well before the back wall's reflection returns to the dam (t sqrt(g/h0) = 2 L / h0 at
+    the earliest)."""
+    h0 = depth
+    L = length_over_depth * h0
+    r = h0 / depth_over_radius
+    scale = math.sqrt(h0 / G)
+    run_out = L + 4.0 * t_end * h0
+    return {
+        "name": "ritter_reservoir",
+        "materials": _materials(r, h0, sound_ratio),
+        "domain": {"xmin": -1.0, "xmax": run_out + 1.0, "ymin": -1.0, "ymax": 4.0 * h0,
+                   "on_exit": "remove"},
+        "bodies": [{"name": "reservoir", "material": "water", "role": "water",
+                    "hold_during_turn_on": True,
+                    "fill": {"polygon": _box(0, 0, L, h0), "radius": r, "packing": packing,
+                             "polydispersity": polydispersity if packing == "polydisperse"
+                             else 0.0}}],
+        "elements": [
+            {"name": "bed", "material": "wall", "corners": _box(-0.5, -0.2, run_out, 0)},
+            {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 2.0 * h0)},
+        ],
+        "disturbances": [{"kind": "release", "bodies": ["reservoir"], "time": 0.0}],
+        "run": {"duration": t_end * scale, "safety_factor": safety_factor,
+                "turn_on": {"skip": True}},
+        "outputs": {"sample_interval": 0.1 * scale,
+                    "frames": {"interval": 0.1 * scale, "velocity": False}},
+    }  # fmt: skip
+
+
+def depth_profile(x: np.ndarray, r: np.ndarray, slab: float, phi: float, x0: float) -> np.ndarray:
+    """Mass-equivalent depth (m) in slabs ``slab`` wide from ``x0``: the discs' area in each
+    slab (counted by centre) over slab width times the packing fraction ``phi``."""
+    k = np.floor((x - x0) / slab).astype(np.int64)
+    ok = k >= 0
+    return np.bincount(k[ok], math.pi * r[ok] ** 2) / (slab * phi)
+
+
+#: Depth (relative to h0) whose advance the Ritter check follows: shallow enough to be near
+#: the front, deep enough (at h0 / r >= 10) to span a layer of discs.
+RITTER_CONTOUR = 0.1
+
+
+@dataclass
+class Ritter:
+    """Advance of a shallow depth contour and depth at the dam site, against Ritter."""
+
+    contour_speed_ratio: float  # fitted speed of the h = 0.1 h0 contour / Ritter's
+    dam_depth_ratio: float  # mean depth at the dam site / (4/9 h0)
+
+
+def measure_ritter(res: Result) -> Ritter:
+    """Ritter's profile h / h0 = (2 - xi)^2 / 9, xi = (x - L) / (t sqrt(g h0)), puts the depth
+    h_c at xi_c = 2 - 3 sqrt(h_c / h0): the contour h_c = 0.1 h0 advances at xi_c sqrt(g h0)
+    and the dam site (xi = 0) stays at 4/9 h0. Both are fitted over t sqrt(g / h0) in [1,
+    t_end] (after the start-up; the front tip itself, of zero depth, is not resolvable)."""
+    assert res.frames is not None and res.disc_radius is not None
+    fill = res.scene["bodies"][0]["fill"]
+    L = float(fill["polygon"][1][0])
+    h0 = float(fill["polygon"][2][1])
+    r = np.asarray(res.disc_radius)
+    phi = float(np.sum(math.pi * r * r)) / (L * h0)
+    slab = 2.0 * float(r.max())
+    scale = math.sqrt(h0 / G)
+    t = np.asarray(res.frames.time)
+    late = t / scale >= 1.0
+    ends, depths = [], []
+    for p in res.frames.position[late]:
+        prof = depth_profile(p[:, 0], r, slab, phi, 0.0)
+        deep = np.flatnonzero(prof >= RITTER_CONTOUR * h0)
+        ends.append((int(deep.max()) + 0.5) * slab if deep.size else math.nan)
+        k = int(L // slab)
+        depths.append(float(prof[k]) if k < prof.size else 0.0)
+    speed = float(np.polyfit(t[late], np.asarray(ends), 1)[0])
+    xi_c = 2.0 - 3.0 * math.sqrt(RITTER_CONTOUR)
+    return Ritter(speed / (xi_c * math.sqrt(G * h0)), float(np.mean(depths)) / (4.0 / 9.0 * h0))

@@ -1,0 +1,91 @@
+"""Reference cases at a coarse resolution (tsunami2d.validation); finer sweeps run in
+benchmarks/validation.py. Each tolerance states where it comes from."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import pytest
+
+import tsunami2d
+from tsunami2d import validation as V
+from tsunami2d.results import Result
+
+
+def run(scene: dict, tmp_path: pathlib.Path) -> Result:
+    path = tmp_path / f"{scene['name']}.h5"
+    tsunami2d.simulate(scene, path)
+    return tsunami2d.open_result(path)
+
+
+def test_bulk_front_ignores_a_disc_thrown_ahead() -> None:
+    """A layer of 15 touching discs on the bed and one stray disc far ahead, cells three
+    diameters wide: the front is the end of the fifth cell (exact), not the stray disc."""
+    r = 0.05
+    x = np.r_[np.arange(15) * 2 * r + r, 3.0]
+    y = np.full(x.size, r)
+    rr = np.full(x.size, r)
+    phi = 0.82  # a settled disc assembly
+    front = V.bulk_front(x, y, rr, 6 * r, 2 * r, phi)
+    assert front == pytest.approx(15 * 2 * r, rel=1e-12)
+
+
+def test_dam_break_front_follows_martin_and_moyce(tmp_path: pathlib.Path) -> None:
+    """Collapse of a column n^2 = 2 (a / r = 20, polydisperse water): the bulk front Z(T)
+    against Martin & Moyce (1952). Measured at this resolution: RMS 0.26 a, largest 0.47 a
+    (the thin surge sheds clusters, so the front advances in jumps of a few diameters, 0.1 a
+    each). Tolerance RMS 0.4 a and largest 0.75 a: a few disc diameters; the hexagonal
+    lattice at the same resolution misses by RMS 0.50 a (its front lags by a whole a at
+    T = 3.3) and fails it."""
+    m = V.measure_dam_break(run(V.dam_break(20.0, packing="polydisperse"), tmp_path))
+    assert m.rms_error < 0.4
+    assert m.max_error < 0.75
+    # The column has collapsed to a surge: the front at the last frame is past Z = 8.
+    assert m.Z[-1] > 8.0
+
+
+@pytest.mark.parametrize(
+    "packing, depth_tol",
+    # Measured at h0 / r = 10: polydisperse speed 0.99, depth 1.00; hex speed 1.01, depth
+    # 0.89 (its ordered layers drain in steps).
+    [("polydisperse", 0.1), ("hex", 0.15)],
+)
+def test_ritter_dam_break_of_a_long_reservoir(
+    packing: str, depth_tol: float, tmp_path: pathlib.Path
+) -> None:
+    """A long reservoir released at t = 0 (h0 / r = 10): the h = 0.1 h0 contour advances at
+    Ritter's (2 - 3 sqrt(0.1)) sqrt(g h0) within 10 %, and the depth at the dam site is 4/9 h0
+    within the stated tolerance (the shallow-water solution itself neglects vertical
+    accelerations, which are not small at t sqrt(g / h0) ~ 1)."""
+    m = V.measure_ritter(run(V.ritter_reservoir(10.0, packing=packing), tmp_path))
+    assert m.contour_speed_ratio == pytest.approx(1.0, abs=0.1)
+    assert m.dam_depth_ratio == pytest.approx(1.0, abs=depth_tol)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "packing, p, seed, low, high",
+    [
+        # Polydisperse p = 0.4, h / r = 15, sound speed 30 sqrt(g h): measured 1.08 (seed 0)
+        # and 1.01 (seed 1). The issue's aim is 10 % of hydrostatic: asserted.
+        ("polydisperse", 0.4, 0, 0.9, 1.1),
+        ("polydisperse", 0.4, 1, 0.9, 1.1),
+        # The hexagonal lattice of equal discs carries a third (measured 0.34): its contact
+        # directions are 0 and +-60 deg and its shear modulus equals its Lame constant, so a
+        # laterally confined lattice passes on lambda / (lambda + 2 G) = 1/3 of the vertical
+        # stress. Documented, not a target.
+        ("hex", 0.0, 0, 0.28, 0.4),
+    ],
+)
+def test_hydrostatic_thrust_on_a_wall(
+    packing: str, p: float, seed: int, low: float, high: float, tmp_path: pathlib.Path
+) -> None:
+    """A settled basin against a wall: mean thrust over 1 s against 1/2 rho_b g h^2, with the
+    assembly's own bulk density rho_b and depth h (twice its centre of mass height)."""
+    scene = V.hydrostatic_basin(
+        15.0, packing=packing, polydispersity=p, seed=seed, sound_ratio=30.0
+    )
+    m = V.measure_hydrostatics(run(scene, tmp_path))
+    assert low < m.thrust_ratio < high
+    assert 0.75 < m.packing_fraction < 0.91
