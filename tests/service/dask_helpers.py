@@ -121,8 +121,8 @@ class DaskCluster:
         for proc in [*self.workers, self.scheduler]:
             if proc is None:
                 continue
-            try:
-                proc.wait(10)
+            try:  # a graceful close takes a second or two; a test need not wait longer
+                proc.wait(3)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(5)

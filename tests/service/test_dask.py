@@ -203,7 +203,7 @@ def test_a_scheduler_restart_loses_no_job(service: Server, cluster: DaskCluster)
         httpx.post(
             url + "/processes/tsunami2d/execution", json=execute(box(duration=d)), timeout=30
         ).json()["jobID"]
-        for d in (20.0, 0.06, 0.07)
+        for d in (10.0, 0.06, 0.07)
     ]
     wait(f"{url}/jobs/{jobs[0]}", lambda d: d["status"] == "running" and d["progress"] >= 1)
     cluster.kill_scheduler()

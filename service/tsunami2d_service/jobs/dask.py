@@ -258,7 +258,13 @@ class DaskExecutor(Executor):
     # -- connection -----------------------------------------------------------------------------
     def _connect(self) -> None:
         """Connect (or reconnect) to the scheduler; errors are logged, not raised."""
-        from distributed import Client
+        try:
+            from distributed import Client
+        except ImportError as exc:  # a clear message instead of a bare import error
+            raise RuntimeError(
+                "TSUNAMI2D_EXECUTOR names a Dask scheduler but dask.distributed is not "
+                "installed: pip install 'tsunami2d[dask]'"
+            ) from exc
 
         try:
             client = Client(
