@@ -44,6 +44,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
                 settings.db_path,
                 numba_threads=settings.numba_threads,
                 connect_timeout=settings.dask_connect_timeout,
+                warm_up=settings.warm_up,
             )
         elif ex is None:
             ex = LocalExecutor(

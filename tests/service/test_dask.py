@@ -103,6 +103,7 @@ def test_sweep_on_dask_equals_direct_engine_runs(
     url = service.url
     health = get(url + "/health")
     assert health["workers"]["executor"] == "dask" and health["workers"]["alive"] == 2
+    assert health["workers"]["warm_up_seconds"] > 0  # one worker warmed the JIT cache first
     grid = {"run.duration": [0.03, 0.05], "materials.water.density": [900.0, 1000.0]}
     sweep = submit_sweep(url, grid)
     done = wait(f"{url}/jobs/{sweep}", finished, what="sweep")

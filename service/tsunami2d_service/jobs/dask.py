@@ -180,6 +180,21 @@ def run_dask_task(task: Task, numba_threads: int | None = None) -> DaskResult:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def warm_dask_worker(numba_threads: int | None = None) -> float:
+    """Body of a warm-up task: compile (or load from the cache) every kernel by running two
+    tiny scenes on this worker; seconds it took."""
+    for key, value in WORKER_ENV.items():
+        os.environ.setdefault(key, value)
+    import numba
+
+    from .worker import warm_up
+
+    if numba_threads is not None:
+        most = int(getattr(numba.config, "NUMBA_NUM_THREADS", numba_threads))
+        numba.set_num_threads(max(1, min(numba_threads, most)))
+    return warm_up()
+
+
 # -- service side ---------------------------------------------------------------------------------
 
 
@@ -230,8 +245,17 @@ class DaskExecutor(Executor):
         numba_threads: int | None = None,
         connect_timeout: float = 10.0,
         monitor_interval: float = 1.0,
+        warm_up: bool = True,
     ) -> None:
         self.address = dask_address(address)
+        self.warm = warm_up
+        # Set once one worker has warmed the JIT cache: until then no job is dispatched, so a
+        # cold cache is compiled by one process only (concurrent compiles into one cache=True
+        # directory can corrupt it, numba issues 4807 and 10128); the others then load it.
+        self._warmed = threading.Event()
+        if not warm_up:
+            self._warmed.set()
+        self.warm_up_seconds: float | None = None
         self.db_path = str(db_path)
         self.numba_threads = numba_threads
         self.connect_timeout = connect_timeout
@@ -302,6 +326,42 @@ class DaskExecutor(Executor):
         log.info(
             "connected to the Dask scheduler %s (%d workers)", self.address, len(self._workers)
         )
+        if not self._warmed.is_set():
+            threading.Thread(
+                target=self._warm_up, args=(client,), name="dask-warm-up", daemon=True
+            ).start()
+
+    def _warm_up(self, client: Any) -> None:
+        """Warm one worker alone (it compiles a cold cache), then the others (they load it)."""
+        try:
+            while not self._shutdown.is_set() and not self._workers:
+                time.sleep(0.2)  # no worker yet
+            first, *others = sorted(self._workers)
+            f = client.submit(
+                warm_dask_worker,
+                self.numba_threads,
+                workers=[first],
+                pure=False,
+                key=f"tsunami2d-warm-up-{first}",
+            )
+            self.warm_up_seconds = float(f.result(timeout=900))
+            log.info("Dask worker %s warmed up in %.1f s", first, self.warm_up_seconds)
+            self._warmed.set()
+            rest = [
+                client.submit(
+                    warm_dask_worker,
+                    self.numba_threads,
+                    workers=[w],
+                    pure=False,
+                    key=f"tsunami2d-warm-up-{w}",
+                )
+                for w in others
+            ]
+            for f in rest:
+                f.result(timeout=900)
+        except Exception as exc:  # warming is an optimisation: never block the jobs for it
+            log.warning("warming up the Dask workers failed: %s", exc)
+            self._warmed.set()
 
     def _monitor_loop(self) -> None:
         """Keep the worker list fresh, notice a new scheduler, reconnect a closed client."""
@@ -484,7 +544,7 @@ class DaskExecutor(Executor):
     def capacity(self) -> int:
         """Worker threads of the cluster now (0 while no scheduler answers)."""
         client = self._client
-        if client is None or client.status != "running":
+        if client is None or client.status != "running" or not self._warmed.is_set():
             return 0
         return sum(int(w.get("nthreads", 1)) for w in self._workers.values())
 
@@ -492,6 +552,7 @@ class DaskExecutor(Executor):
         client = self._client
         connected = client is not None and client.status == "running"
         workers = self._workers if connected else {}
+        warm = self._warmed.is_set()
         with self._lock:
             busy = len(self._runs)
         return {
@@ -499,9 +560,12 @@ class DaskExecutor(Executor):
             "scheduler": self.address,
             "connected": connected,
             "reconnects": self.reconnects,
-            # No worker at all is not healthy: "configured" is at least one.
+            # No worker at all is not healthy: "configured" is at least one; while the first
+            # worker warms up, the workers are "starting", not alive.
             "configured": max(1, len(workers)),
-            "alive": len(workers),
+            "alive": len(workers) if warm else 0,
+            "starting": 0 if warm else len(workers),
+            "warm_up_seconds": self.warm_up_seconds,
             "busy": busy,
             "threads": sum(int(w.get("nthreads", 1)) for w in workers.values()),
             "numba_threads": self.numba_threads,
