@@ -393,7 +393,9 @@ def lammps_input(
         f"neighbor {SKIN!r} bin",
         "neigh_modify delay 0 every 1 check yes",
         "fix integ all nve/sphere disc",
-        f"fix floor all wall/gran {law} limit_damping yplane 0.0 NULL contacts",
+        # Per-contact wall forces only when they are dumped (the timed runs store none, as
+        # the engine's timed runs record no wall forces).
+        f"fix floor all wall/gran {law} limit_damping yplane 0.0 NULL{' contacts' if dump else ''}",
         f"fix sides all wall/gran {law} limit_damping xplane 0.0 {bed.width!r}",
         f"fix grav all gravity {g!r} vector {lateral!r} {-GRAVITY!r} 0",
         "fix twod all enforce2d",
