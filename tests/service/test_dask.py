@@ -80,6 +80,20 @@ def scheduler_tasks(cluster: DaskCluster) -> dict[str, str]:
         return dict(c.run_on_scheduler(tasks))
 
 
+def wait_idle(cluster: DaskCluster, timeout: float = 60.0) -> None:
+    """Until no Dask worker is processing anything (the service's warm-up tasks are done)."""
+    from distributed import Client
+
+    def busy(dask_scheduler: Any) -> int:
+        return sum(len(ws.processing) for ws in dask_scheduler.workers.values())
+
+    deadline = time.monotonic() + timeout
+    with Client(cluster.address, timeout=5, set_as_default=False) as c:
+        while c.run_on_scheduler(busy):
+            assert time.monotonic() < deadline, "the Dask workers stay busy"
+            time.sleep(0.1)
+
+
 def point_scene(params: dict[str, Any]) -> dict[str, Any]:
     scene = copy.deepcopy(box())
     for path, value in params.items():
@@ -104,6 +118,7 @@ def test_sweep_on_dask_equals_direct_engine_runs(
     health = get(url + "/health")
     assert health["workers"]["executor"] == "dask" and health["workers"]["alive"] == 2
     assert health["workers"]["warm_up_seconds"] > 0  # one worker warmed the JIT cache first
+    wait_idle(cluster)  # both workers free, so that the points spread over both
     grid = {"run.duration": [0.03, 0.05], "materials.water.density": [900.0, 1000.0]}
     sweep = submit_sweep(url, grid)
     done = wait(f"{url}/jobs/{sweep}", finished, what="sweep")

@@ -225,6 +225,8 @@ class _Submitted:
     dask_future: Any
     future: Future[Any]
     cancelled_by_us: bool = False
+    submitted: float = field(default_factory=time.monotonic)
+    missing_since: float | None = None
 
 
 class DaskExecutor(Executor):
@@ -385,6 +387,45 @@ class DaskExecutor(Executor):
         if str(info.get("id")) != self._scheduler_id:
             self.reconnects += 1
             self._on_new_scheduler(client)
+        self._check_lost(client)
+
+    #: Seconds a run's task may be unknown to the scheduler before the run counts as lost.
+    LOST_AFTER = 3.0
+
+    def _check_lost(self, client: Any) -> None:
+        """Runs whose task the scheduler does not know (submitted while the connection was
+        being lost, so never sent, or dropped by a restarted scheduler) would wait forever:
+        after :attr:`LOST_AFTER` s of that they fail with :class:`RunLost` (queued again)."""
+        with self._lock:
+            runs = [r for r in self._runs.values() if not r.future.done()]
+        now = time.monotonic()
+        runs = [r for r in runs if now - r.submitted > self.LOST_AFTER]
+        if not runs:
+            return
+        keys = [r.task.job_id for r in runs]
+
+        def known(dask_scheduler: Any, keys: list[str] = keys) -> list[str]:
+            return [k for k in keys if k in dask_scheduler.tasks]
+
+        present = set(client.run_on_scheduler(known))
+        for run in runs:
+            if run.task.job_id in present:
+                run.missing_since = None
+            elif run.missing_since is None:
+                run.missing_since = now
+            elif now - run.missing_since >= self.LOST_AFTER:
+                log.warning("job %s: its Dask task is unknown to the scheduler", run.task.job_id)
+                with self._lock:
+                    if self._runs.get(run.task.job_id) is run:
+                        del self._runs[run.task.job_id]
+                try:
+                    run.dask_future.release()
+                except Exception:
+                    pass
+                if not run.future.done():
+                    run.future.set_exception(
+                        RunLost("the Dask scheduler lost the job's task; it is queued again")
+                    )
 
     # -- progress -------------------------------------------------------------------------------
     def _on_event(self, event: Any) -> None:
@@ -491,6 +532,8 @@ class DaskExecutor(Executor):
                     f"the cluster returned attempt {result.attempt} for attempt {task.attempt}"
                 )
             outcome = result.outcome
+            if run.future.done():
+                return  # given up on as lost meanwhile: the job was queued again
             if outcome.status == "successful":
                 store_files(Path(task.job_dir), result.files)
             run.future.set_result(outcome)
