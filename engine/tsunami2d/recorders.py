@@ -348,12 +348,15 @@ class EnergyRecorder:
             self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
+        # The accumulators hold the power at t_n for the whole last step; the half after t_n
+        # is taken off (trapezoid rule, second order in time: see Stepper.advance).
+        work_ahead, diss_ahead = s.energy_ahead()
         row = (
             s.kinetic_energy(),
             s.potential_energy(self.y0),
             s.elastic_energy(),
-            float(s.diss.sum()),
-            float(s.work.sum()),
+            float(s.diss.sum()) - diss_ahead,
+            float(s.work.sum()) - work_ahead,
         )
         self.t.append(t)
         self.rows.append(row)

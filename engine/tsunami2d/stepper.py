@@ -123,6 +123,9 @@ class Stepper:
         self.nchunks = max(1, min(n, 8 * numba.get_num_threads()))
         self.disp2 = np.zeros(self.nchunks)
         self.step = 0  # completed kicks
+        # Energy terms (J) in the accumulators that belong after the current instant.
+        self.work_ahead = 0.0
+        self.diss_ahead = 0.0
         self.drift_pending = False
         self.rebuilds = 0
         self.removed = 0
@@ -247,7 +250,33 @@ class Stepper:
     def advance(self, nsteps: int, stop_before_drift: bool = False) -> None:
         """Run ``nsteps`` steps. With ``stop_before_drift`` the state afterwards is that of the
         instant t_n = step * dt of the last force evaluation (for recording). The steps run in
-        one compiled loop; it returns here only to rebuild the neighbour lists."""
+        one compiled loop; it returns here only to rebuild the neighbour lists.
+
+        With the energy budget tracked, the last step of a ``stop_before_drift`` call runs on
+        its own so that what it added to the work and dissipation accumulators is known: the
+        kernels book the power at t_n for the whole step, P_n dt, of which only the first half
+        (t_n - dt/2 .. t_n) has happened at t_n; :meth:`energy_ahead` is the other half."""
+        if stop_before_drift and self.track and nsteps > 0:
+            # Splitting a compiled loop after a step that drifts is exactly what the loop does
+            # itself at that point (same drift, same stale-list checks): results do not change.
+            if nsteps > 1:
+                self._advance(nsteps - 1, False)
+            w0, d0 = float(self.work.sum()), float(self.diss.sum())
+            self._advance(1, True)
+            self.work_ahead = 0.5 * (float(self.work.sum()) - w0)
+            self.diss_ahead = 0.5 * (float(self.diss.sum()) - d0)
+            return
+        self._advance(nsteps, stop_before_drift)
+        self.work_ahead = self.diss_ahead = 0.0
+
+    def energy_ahead(self) -> tuple[float, float]:
+        """The input work and dissipation (J) already in the accumulators that belong to the
+        half step after the current instant t_n (see :meth:`advance`); zero after a step that
+        drifted. The books at t_n are the accumulators minus these (the trapezoid rule
+        (P_(n-1) + P_n) dt / 2 per step, second order in time, instead of P_n dt)."""
+        return self.work_ahead, self.diss_ahead
+
+    def _advance(self, nsteps: int, stop_before_drift: bool) -> None:
         p = self.phase
         remaining = nsteps
         while remaining > 0:
@@ -281,6 +310,7 @@ class Stepper:
         """Zero velocities and the energy accumulators (the end of turn-on)."""
         for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp, self.diss, self.work):
             a[:] = 0.0
+        self.work_ahead = self.diss_ahead = 0.0
 
     def restart_at_rest(self) -> None:
         """Start the dynamic phase from the current positions and velocities (at rest after
@@ -304,6 +334,9 @@ class Stepper:
         self.vxp[:] = 2.0 * v0[0] - self.vx
         self.vyp[:] = 2.0 * v0[1] - self.vy
         self.omp[:] = 2.0 * v0[2] - self.om
+        # The half kick's power term covers t_0 .. t_0 + dt/2: all of it lies ahead of t_0.
+        self.work_ahead *= 2.0
+        self.diss_ahead *= 2.0
 
     @property
     def time_of_positions(self) -> float:

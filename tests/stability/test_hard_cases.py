@@ -93,13 +93,27 @@ def test_fast_impactor_over_a_thin_bed(tmp_path: Any) -> None:
 
 
 def test_fault_offset_20_ft_in_a_tenth_of_a_second(tmp_path: Any) -> None:
-    """The middle bed segment (40 ft deep block) jumps 20 ft up in 0.1 s under 40 ft of water.
-    Books within 10 %: the work of a moving element is summed as F(t) v(t) dt, first order in
-    time, and this push is the most violent the suite has (200 ft/s)."""
+    """The middle bed segment (40 ft deep block) jumps 20 ft up in 0.1 s under 40 ft of water,
+    the most violent push of the suite (200 ft/s; the work put in is ~37x the initial potential
+    energy). Books within 8 % of the initial potential energy (measured 6.0 %): what is left is
+    the dashpots' bookkeeping in contacts.py (docs/stability.md), not the element's work."""
     sc = basin()
     sc["disturbances"] = [{"kind": "fault", "elements": ["bed_b"], "offset": [0, 20],
                            "rise_time": 0.1, "shape": "linear"}]  # fmt: skip
-    run_and_check(sc, tmp_path, 0.10)
+    run_and_check(sc, tmp_path, 0.08)
+
+
+def test_fault_offset_undamped_books_the_element_work(tmp_path: Any) -> None:
+    """The same fault without dashpots, sampled every 0.01 s so that the push is seen while
+    it acts: the books, with the element's work summed by the trapezoid rule (second order),
+    stay within 2 % of the initial potential energy (measured 1.1 %, i.e. 0.03 % of the work
+    put in; with the work of each step booked whole at its start, 18 %)."""
+    sc = basin()
+    sc["damping"] = {"local": {"normal": 0.0}}
+    sc["outputs"]["sample_interval"] = 0.01
+    sc["disturbances"] = [{"kind": "fault", "elements": ["bed_b"], "offset": [0, 20],
+                           "rise_time": 0.1, "shape": "linear"}]  # fmt: skip
+    run_and_check(sc, tmp_path, 0.02)
 
 
 def test_tilt_10_degrees_in_one_second(tmp_path: Any) -> None:
