@@ -34,10 +34,11 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
+    from .cost import Estimate
     from .errors import NumericalInstability
     from .physics_plan import Plan
     from .results import Result
-    from .run import Estimate, RunSummary
+    from .run import RunSummary
     from .scene import Scene
 
 
@@ -68,7 +69,7 @@ def plan(scene: Any) -> Plan:
 
 def estimate(scene: Any) -> Estimate:
     """Zones, time step, steps and a wall-time figure of a scene, without running it."""
-    from .run import estimate as _estimate
+    from .cost import estimate as _estimate
 
     if isinstance(scene, str) and scene.endswith(".json"):
         scene = load_scene(scene)

@@ -18,13 +18,18 @@ import numba
 KERNEL_MODULES = ("contacts.py", "integrate.py", "neighbors.py", "_jit.py")
 
 
-def _cache_dir() -> Path:
+def kernel_hash() -> str:
+    """Hex digest of numba's version and every kernel source: a new value means new code."""
     here = Path(__file__).resolve().parent
     h = hashlib.sha256(numba.__version__.encode())
     for name in KERNEL_MODULES:
         h.update((here / name).read_bytes())
+    return h.hexdigest()
+
+
+def _cache_dir() -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "tsunami2d" / "numba" / h.hexdigest()[:16]
+    return base / "tsunami2d" / "numba" / kernel_hash()[:16]
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):

@@ -36,20 +36,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
     from . import estimate
+    from .cost import calibrate
 
+    if args.calibrate:
+        c = calibrate()
+        print(f"calibrated        {c['c0'] * 1e6:.3g} us per step + {c['c1'] * 1e9:.3g} ns per "
+              "particle-step (cached for this machine)")  # fmt: skip
     e = estimate(args.scene)
     print(f"zones             {e.n_discs} discs, {e.n_elements} elements")
     print(f"time step         {e.dt:.4g} s (critical {e.dt_critical:.4g} s)")
-    print(f"steps             {e.dynamic_steps} dynamic + at most {e.max_turn_on_steps} turn-on")
-    print(f"particle-steps    {e.particle_steps:,} at most")
-    print(f"wall time         ~{e.wall_time:.3g} s at {_nominal():.3g} particle-steps/s")
+    print(f"steps             {e.dynamic_steps} dynamic + ~{e.expected_turn_on_steps} turn-on "
+          f"(at most {e.max_turn_on_steps})")  # fmt: skip
+    print(f"particle-steps    ~{e.expected_particle_steps:,} (at most {e.particle_steps:,})")
+    print(f"memory            ~{e.memory_mb:.0f} MB")
+    print(f"wall time         ~{e.expected_wall_time:.3g} s (at most {e.wall_time:.3g} s); "
+          f"throughput {e.throughput}")  # fmt: skip
+    if e.accuracy:
+        print(f"accuracy          preset {e.accuracy!r}; on the reference cases it gave:")
+        for case, err in e.expected_errors.items():
+            print(f"                  {case}: {err}")
     return 0
-
-
-def _nominal() -> float:
-    from .run import NOMINAL_RATE
-
-    return NOMINAL_RATE
 
 
 def _t(value: float | None) -> str:
@@ -197,6 +203,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scene")
     p.set_defaults(func=_cmd_plan)
     p = sub.add_parser("estimate", help="zones, time step and cost of a scene, before a run")
+    p.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="measure this machine's throughput first (about 10 s) and cache it",
+    )
     p.add_argument("scene")
     p.set_defaults(func=_cmd_estimate)
     p = sub.add_parser("plot", help="write PNG figures of a result")

@@ -153,6 +153,8 @@ def build_model(scene: Scene) -> Model:
     for b_idx, body in enumerate(scene.bodies):
         if body.fill is not None:
             f = body.fill
+            if f.radius is None:
+                raise ValueError(f"bodies.{b_idx}.fill.radius is unset: build from to_si(scene)")
             x, y, r = fill_polygon(
                 np.asarray(f.polygon, dtype=float),
                 f.radius,

@@ -127,11 +127,21 @@ def _convert_value(value: Any, f_of: typing.Callable[[str], float]) -> Any:
 
 
 def to_si(scene: Scene) -> Scene:
-    """Return an SI copy of ``scene`` (``units="SI"``); SI scenes come back unchanged."""
-    if scene.units == "SI":
+    """Return an SI copy of ``scene`` (``units="SI"``) with its accuracy preset applied
+    (:mod:`tsunami2d.accuracy`); SI scenes without a preset come back unchanged."""
+    from ..accuracy import apply_preset
+    from ..units import STANDARD_GRAVITY
+
+    if scene.units == "SI" and scene.run.accuracy is None:
         return scene
     data = _convert(scene, lambda dim: factor(dim, scene.units))
     data["units"] = "SI"
+    if "safety_factor" not in scene.run.model_fields_set:
+        data["run"]["safety_factor"] = None  # the preset's, or the default back on validation
+    gravity = data["run"].get("gravity") or STANDARD_GRAVITY["SI"]
+    apply_preset(data, gravity)
+    if data["run"]["safety_factor"] is None:
+        del data["run"]["safety_factor"]
     # History tables mix dimensions by column: time stays, x and y take the quantity's unit.
     for d in data["disturbances"]:
         dim = {"motion": d.get("quantity"), "base_acceleration": "acceleration"}.get(d["kind"])

@@ -75,8 +75,8 @@ class Material(_Model):
     def _one_of_each(self) -> Material:
         if (self.unit_weight is None) == (self.density is None):
             raise ValueError("give exactly one of unit_weight or density")
-        if self.normal_stiffness is None and self.bulk_modulus is None:
-            raise ValueError("give normal_stiffness (force/length) or bulk_modulus (stress)")
+        # Neither stiffness is allowed for water under run.accuracy (the preset sets it);
+        # check_scene refuses it anywhere else, with the material's location.
         if self.normal_stiffness is not None and self.bulk_modulus is not None:
             raise ValueError("give normal_stiffness or bulk_modulus, not both")
         if self.envelope is not None:
@@ -105,7 +105,11 @@ class Fill(_Model):
     """A polygon filled with discs of one nominal radius."""
 
     polygon: Points = Field(min_length=3, description="Corners of a simple polygon.")
-    radius: PositiveLength
+    radius: Annotated[float | None, Field(gt=0), Dim("length")] = Field(
+        None,
+        description="Disc radius (the largest, for polydisperse fills). A water fill may "
+        "leave it out when run.accuracy is set: the preset picks it from the fill's depth.",
+    )
     packing: Literal["square", "hex", "polydisperse"] = "hex"
     polydispersity: Annotated[float, Field(ge=0, lt=0.9)] = Field(
         0.0, description="Radii uniform in [r(1-p), r]; default 0.2 for 'polydisperse'."
@@ -244,6 +248,11 @@ class RunControl(_Model):
     time_step: Literal["auto"] | Annotated[float, Field(gt=0)] = "auto"
     safety_factor: Annotated[float, Field(gt=0, le=1)] = Field(
         0.2, description="Time step as a fraction of the critical time step sqrt(m/k)."
+    )
+    accuracy: Literal["draft", "standard", "fine"] | None = Field(
+        None,
+        description="Accuracy preset (docs/accuracy.md): sets what the scene leaves out -- the "
+        "radius of water fills, the safety factor and the stiffness of water materials.",
     )
     turn_on: TurnOn = TurnOn()
 

@@ -54,6 +54,27 @@ def check_scene(scene: Scene) -> Scene:
 
     for i, b in enumerate(scene.bodies):
         need_material(("bodies", i, "material"), b.material)
+        if b.fill is not None and b.fill.radius is None:
+            if b.role != "water":
+                err.add(("bodies", i, "fill", "radius"),
+                        "give the disc radius (only water fills take theirs from run.accuracy)",
+                        None)  # fmt: skip
+            elif scene.run.accuracy is None:
+                err.add(("bodies", i, "fill", "radius"),
+                        "give the disc radius, or set run.accuracy to 'draft', 'standard' or "
+                        "'fine' to let the preset choose it", None)  # fmt: skip
+    for mat_name, mat in scene.materials.items():
+        if mat.normal_stiffness is None and mat.bulk_modulus is None:
+            users = [b for b in scene.bodies if b.material == mat_name]
+            water_only = bool(users) and all(b.role == "water" and b.fill for b in users)
+            water_only = water_only and not any(e.material == mat_name for e in scene.elements)
+            if scene.run.accuracy is None or not water_only:
+                err.add(
+                    ("materials", mat_name, "normal_stiffness"),
+                    "give normal_stiffness (force/length) or bulk_modulus (stress); only a "
+                    "material of water fills under run.accuracy may leave both out",
+                    None,
+                )
     for i, e in enumerate(scene.elements):
         need_material(("elements", i, "material"), e.material)
     for i, p in enumerate(scene.pairs):

@@ -1,0 +1,183 @@
+"""What a scene will cost, before it runs: zones, time step, steps, memory and wall time.
+
+Wall time comes from a throughput model of this machine: time per step = c0 + c1 N (N discs;
+c0 the per-step overhead of the loop and its recorders, c1 the cost of one particle-step),
+measured once by :func:`calibrate` (about 10 s) and cached per machine, engine version and
+thread count in ``~/.cache/tsunami2d/throughput-*.json``. Without a calibration the nominal
+figures of a 2-core machine are used, and the estimate says so.
+
+The turn-on lasts until the scene is at rest, which cannot be known exactly before it runs;
+its expected length is TURN_ON_TRANSITS transits of a sound wave over the water depth at the
+scene's numerical sound speed (fitted to the examples, see docs/accuracy.md), capped by
+``run.turn_on.max_time``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: Nominal throughput model (2-core machine, frictionless water): s per step and per
+#: particle-step, used until :func:`calibrate` has run on this machine.
+NOMINAL = {"c0": 2.0e-5, "c1": 1.4e-7}
+#: Turn-on length in sound transits over the water depth (fitted to the examples).
+TURN_ON_TRANSITS = 60.0
+#: Resident memory: the interpreter with numpy, numba and h5py loaded, and per disc (state,
+#: lists, histories, buffers), measured with benchmarks/accuracy_cost.py.
+BASE_MEMORY_MB = 200.0
+MEMORY_PER_DISC_KB = 1.0
+
+
+@dataclass
+class Estimate:
+    """What a scene will cost, before it runs (SI)."""
+
+    n_discs: int
+    n_elements: int
+    dt: float  # s
+    dt_critical: float  # s
+    dynamic_steps: int
+    max_turn_on_steps: int
+    particle_steps: int  # upper bound: turn-on at its max_time
+    wall_time: float  # s, upper bound (turn-on at its max_time)
+    expected_turn_on_steps: int = 0
+    expected_particle_steps: int = 0
+    expected_wall_time: float = 0.0  # s, with the expected turn-on
+    memory_mb: float = 0.0
+    throughput: str = "nominal"  # where c0, c1 came from
+    accuracy: str | None = None
+    expected_errors: dict[str, str] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready copy."""
+        return dict(self.__dict__)
+
+
+def _cache_path() -> pathlib.Path:
+    from . import __version__
+    from ._jit import kernel_hash
+
+    threads = os.environ.get("NUMBA_NUM_THREADS") or str(os.cpu_count() or 1)
+    root = pathlib.Path(os.environ.get("TSUNAMI2D_CACHE_DIR", "~/.cache/tsunami2d")).expanduser()
+    return root / f"throughput-{__version__}-{kernel_hash()[:12]}-t{threads}.json"
+
+
+def throughput_model() -> tuple[dict[str, float], str]:
+    """(c0, c1) of this machine if calibrated, else the nominal ones; and their source."""
+    path = _cache_path()
+    try:
+        data = json.loads(path.read_text())
+        return {"c0": float(data["c0"]), "c1": float(data["c1"])}, f"calibrated {data['date']}"
+    except (OSError, ValueError, KeyError):
+        return dict(NOMINAL), "nominal (run `tsunami2d estimate --calibrate` on this machine)"
+
+
+def _bed(n_side: int) -> dict[str, Any]:
+    """A water basin of about n_side^2 hex discs at rest, with a wall recorder."""
+    w = float(n_side)
+    return {
+        "materials": {"w": {"density": 1000.0, "normal_stiffness": 2e7},
+                      "c": {"density": 2400.0, "normal_stiffness": 2e8}},
+        "bodies": [{"name": "water", "material": "w", "role": "water",
+                    "fill": {"polygon": [[0, 0], [w, 0], [w, w / 2], [0, w / 2]],
+                             "radius": 0.5 / math.sqrt(3.0), "packing": "hex"}}],
+        "elements": [
+            {"name": "bed", "material": "c", "corners": [[-1, -1], [w + 1, -1], [w + 1, 0],
+                                                         [-1, 0]]},
+            {"name": "wall", "material": "c", "corners": [[w, 0], [w + 1, 0], [w + 1, w],
+                                                          [w, w]]},
+        ],
+        "run": {"duration": 0.5, "turn_on": {"skip": True}},
+        "outputs": {"sample_interval": 0.05, "walls": [{"element": "wall"}]},
+    }  # fmt: skip
+
+
+def calibrate(write: bool = True) -> dict[str, float]:
+    """Measure c0 and c1 on this machine (two basins of about 400 and 10 000 discs, each
+    stepped for 0.5 s after the kernels are loaded); cache them unless ``write`` is False."""
+    from .run import simulate
+
+    simulate(_bed(8))  # load (or compile) every kernel first
+    pts = []
+    for n_side in (16, 80):
+        t0 = time.perf_counter()
+        s = simulate(_bed(n_side))
+        wall = time.perf_counter() - t0 - s.compile_time
+        pts.append((s.n_discs, wall / max(s.steps + s.turn_on_steps, 1)))
+    (n1, t1), (n2, t2) = pts
+    c1 = max((t2 - t1) / (n2 - n1), 1e-12)
+    c0 = max(t1 - c1 * n1, 0.0)
+    model = {"c0": c0, "c1": c1, "date": time.strftime("%Y-%m-%d"), "points": pts}
+    if write:
+        path = _cache_path()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(model))
+    return {"c0": c0, "c1": c1}
+
+
+def sound_speed(model: Any) -> float:
+    """Numerical sound speed of the water, m/s: 2 r sqrt(k_contact / m) of the median water
+    disc (0 without water)."""
+    water = np.flatnonzero(model.role == 0)
+    if water.size == 0:
+        return 0.0
+    i = int(water[np.argsort(model.r[water])[water.size // 2]])
+    mat = int(model.mat[i])
+    k = float(model.tables.kn[mat, mat])
+    return 2.0 * float(model.r[i]) * math.sqrt(k / float(model.mass[i]))
+
+
+def estimate(scene: Any) -> Estimate:
+    """Zones, time step, steps, memory and wall time of a scene (Scene, dict or JSON text),
+    without running it; and the errors its accuracy preset gave on the reference cases."""
+    from .accuracy import PRESETS
+    from .model import build_model
+    from .run import time_step
+    from .scene import parse_scene, to_si
+
+    si = to_si(parse_scene(scene))
+    model = build_model(si)
+    dt, dtc = time_step(si, model)
+    dyn = int(math.ceil(si.run.duration / dt - 1e-9))
+    ton_max = 1 if si.run.turn_on.skip else int(math.ceil(si.run.turn_on.max_time / dt))
+    ton = ton_max
+    if not si.run.turn_on.skip:
+        depths = [
+            max(p[1] for p in b.fill.polygon) - min(p[1] for p in b.fill.polygon)
+            for b in si.bodies
+            if b.fill is not None and b.role == "water"
+        ]
+        c = sound_speed(model)
+        if depths and c > 0:
+            ton = min(ton_max, int(math.ceil(TURN_ON_TRANSITS * max(depths) / c / dt)))
+    coef, source = throughput_model()
+    n = model.n_discs
+
+    def wall(steps: int) -> float:
+        return steps * (coef["c0"] + coef["c1"] * n)
+
+    preset = si.run.accuracy
+    return Estimate(
+        n_discs=n,
+        n_elements=model.n_elements,
+        dt=dt,
+        dt_critical=dtc,
+        dynamic_steps=dyn,
+        max_turn_on_steps=ton_max,
+        particle_steps=n * (dyn + ton_max),
+        wall_time=wall(dyn + ton_max),
+        expected_turn_on_steps=ton,
+        expected_particle_steps=n * (dyn + ton),
+        expected_wall_time=wall(dyn + ton),
+        memory_mb=BASE_MEMORY_MB + MEMORY_PER_DISC_KB * n / 1024.0,
+        throughput=source,
+        accuracy=preset,
+        expected_errors=dict(PRESETS[preset].expected) if preset else {},
+    )
