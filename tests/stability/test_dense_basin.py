@@ -80,6 +80,7 @@ def test_dense_basin_shaken_for_10_s(tmp_path: Any) -> None:
     assert summary.removed_discs == 0
     assert summary.dt * summary.steps == pytest.approx(DURATION, abs=summary.dt)
     r = tsunami2d.open_result(out)
+    assert r.frames is not None and r.energy is not None  # both were requested
     pos = r.frames.position[:]
     assert pos.shape[1] == summary.n_discs and np.all(np.isfinite(pos))
     d = sc["domain"]

@@ -189,6 +189,7 @@ def check_random_scene(mats: list[dict[str, Any]], seed: int, n: int,
         assert summary.status == "complete"
         assert summary.removed_discs == 0
         r = tsunami2d.open_result(out_path)
+        assert r.frames is not None and r.energy is not None  # both were requested
         pos = r.frames.position[:]
         assert pos.shape[1] == len(discs) and np.all(np.isfinite(pos))
         for f in range(len(r.frames)):
