@@ -1,6 +1,6 @@
 """A dense basin of 1e5 discs shaken by a base acceleration history for 10 s stays stable.
 
-Lean by design (~40 s wall on one thread of the 2-core CI machine, measured in
+Lean by design (~20-25 s wall on one thread of the 2-core CI machine, measured in
 docs/stability.md): the water springs are chosen soft, so that the automatic step is ~4.3 ms
 and 10 s take ~2300 steps. What keeps soft springs honest is the static overlap under the
 water's own weight, which does not depend on the radius at a fixed critical step dt_c =
