@@ -72,7 +72,9 @@ def shear_update(s, vt, dt, ks, cs, fmax):
         fs = math.copysign(fmax, fs)
         s_new = fs - cs * vt
         if ks > 0.0:
-            lost = 0.5 * (s_trial * s_trial - s_new * s_new) / ks
+            # Work the spring force did over the step less the change of its stored energy;
+            # (s_trial^2 - s_new^2) / 2 ks would book 1/2 ks (vt dt)^2 more per step of slip.
+            lost = s_new * vt * dt - 0.5 * (s_new * s_new - s * s) / ks
         return s_new, fs, lost
     return s_trial, fs, lost
 

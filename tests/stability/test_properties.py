@@ -223,9 +223,9 @@ def test_random_frictionless_scene_stays_stable(**draw: Any) -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="contacts.shear_update books 1/2 ks (vt dt)^2 per step of slip as dissipation that "
-    "no force did: the books gain up to ~6 % and the energy watchdog fires on sound runs "
-    "(docs/stability.md); XPASS once the slip is booked as fs vt dt - d(s^2 / 2 ks)",
+    reason="energy books of dashpots are first order and miss the energy a dashpot absorbs "
+    "when the normal force is clipped at zero (docs/stability.md, items 2-3); the slip booking "
+    "of contacts.shear_update is fixed, and the worst draw now gains 1.5 % (bound 1 %)",
 )
 @settings(max_examples=10, deadline=None, derandomize=True, database=None,
           phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking: known failure
