@@ -34,38 +34,43 @@ class Preset:
     expected: dict[str, str] = field(default_factory=dict)  # case -> error seen, from the study
 
 
+# Errors as measured by benchmarks/accuracy_cost.py (docs/accuracy_sweep.md), each at the
+# stated resolution; the dam-break column is 2 a deep, so a / r is half the preset's h / r.
+# The disc water's error does not fall steadily with resolution (docs/accuracy.md): the
+# presets buy resolution of the geometry and the wave, not a guaranteed error.
 PRESETS: dict[str, Preset] = {
     "draft": Preset(
         "draft",
         10.0,
-        0.25,
+        0.2,
         20.0,
         {
-            "dam_break": "front RMS 0.9 a at a / r = 10",
-            "ritter": "dam depth and contour speed within 25 %",
-            "hydrostatics": "wall thrust within 10 %",
+            "hydrostatics": "wall thrust 27-28 % low (h / r = 10, sound ratio 30, 2 seeds)",
+            "ritter": "contour-speed + dam-depth error 0.33 (h0 / r = 10)",
+            "dam_break": "front RMS worse than 1.27 a (measured at a / r = 10; 5 not run)",
         },
     ),
     "standard": Preset(
         "standard",
         20.0,
         0.2,
-        30.0,
+        20.0,
         {
-            "dam_break": "front RMS 0.3 a at a / r = 20",
-            "ritter": "dam depth and contour speed within 10 %",
-            "hydrostatics": "wall thrust within 10 %",
+            "hydrostatics": "wall thrust within 3 % (h / r = 15 and 25, sound ratio 30)",
+            "ritter": "contour-speed + dam-depth error 0.14 (h0 / r = 20)",
+            "dam_break": "front RMS 1.27 a (a / r = 10)",
         },
     ),
     "fine": Preset(
         "fine",
         40.0,
-        0.15,
-        40.0,
+        0.2,
+        20.0,
         {
-            "dam_break": "front RMS 0.3 a at a / r = 40",
-            "ritter": "dam depth and contour speed within 10 %",
-            "hydrostatics": "wall thrust within 10 %",
+            "hydrostatics": "wall thrust within 3 % (measured up to h / r = 25)",
+            "ritter": "contour-speed + dam-depth error 0.52 (h0 / r = 40: the contour runs "
+            "30 % fast)",
+            "dam_break": "front RMS 0.14 a (a / r = 20)",
         },
     ),
 }

@@ -7,8 +7,9 @@ thread count in ``~/.cache/tsunami2d/throughput-*.json``. Without a calibration 
 figures of a 2-core machine are used, and the estimate says so.
 
 The turn-on lasts until the scene is at rest, which cannot be known exactly before it runs;
-its expected length is TURN_ON_TRANSITS transits of a sound wave over the water depth at the
-scene's numerical sound speed (fitted to the examples, see docs/accuracy.md), capped by
+its expected length is a number of transits of a sound wave over the water depth at the
+scene's numerical sound speed, or of free-fall times over it for a polydisperse fill that
+compacts (the constants below, measured on the examples and the reference cases), capped by
 ``run.turn_on.max_time``.
 """
 
@@ -26,9 +27,15 @@ import numpy as np
 
 #: Nominal throughput model (2-core machine, frictionless water): s per step and per
 #: particle-step, used until :func:`calibrate` has run on this machine.
-NOMINAL = {"c0": 2.0e-5, "c1": 1.4e-7}
-#: Turn-on length in sound transits over the water depth (fitted to the examples).
-TURN_ON_TRANSITS = 60.0
+NOMINAL = {"c0": 2.0e-5, "c1": 1.0e-7}
+#: Turn-on length in sound transits over the water depth, measured on the examples: lattice
+#: water that starts at rest settles in 2.4 transits (breakwater, fault, tilt, earthquake);
+#: with a held body or slope to settle against, 19-37 (submarine slide, seed case).
+TURN_ON_TRANSITS_AT_REST = 3.0
+TURN_ON_TRANSITS_HELD = 25.0
+#: A polydisperse fill compacts as it settles: its turn-on took 5.4-8.4 s for a 4 m basin,
+#: about this many free-fall times sqrt(2 h / g) of its depth.
+TURN_ON_FALL_TIMES_POLYDISPERSE = 9.0
 #: Resident memory: the interpreter with numpy, numba and h5py loaded, and per disc (state,
 #: lists, histories, buffers), measured with benchmarks/accuracy_cost.py.
 BASE_MEMORY_MB = 200.0
@@ -79,36 +86,26 @@ def throughput_model() -> tuple[dict[str, float], str]:
         return dict(NOMINAL), "nominal (run `tsunami2d estimate --calibrate` on this machine)"
 
 
-def _bed(n_side: int) -> dict[str, Any]:
-    """A water basin of about n_side^2 hex discs at rest, with a wall recorder."""
-    w = float(n_side)
-    return {
-        "materials": {"w": {"density": 1000.0, "normal_stiffness": 2e7},
-                      "c": {"density": 2400.0, "normal_stiffness": 2e8}},
-        "bodies": [{"name": "water", "material": "w", "role": "water",
-                    "fill": {"polygon": [[0, 0], [w, 0], [w, w / 2], [0, w / 2]],
-                             "radius": 0.5 / math.sqrt(3.0), "packing": "hex"}}],
-        "elements": [
-            {"name": "bed", "material": "c", "corners": [[-1, -1], [w + 1, -1], [w + 1, 0],
-                                                         [-1, 0]]},
-            {"name": "wall", "material": "c", "corners": [[w, 0], [w + 1, 0], [w + 1, w],
-                                                          [w, w]]},
-        ],
-        "run": {"duration": 0.5, "turn_on": {"skip": True}},
-        "outputs": {"sample_interval": 0.05, "walls": [{"element": "wall"}]},
-    }  # fmt: skip
+def _collapse(width_over_radius: float) -> dict[str, Any]:
+    """A collapsing water column (the Martin & Moyce case, to T = 3): flowing water whose
+    neighbour lists are rebuilt as in real runs, with a light sample output."""
+    from .validation import dam_break
+
+    d = dam_break(width_over_radius, packing="polydisperse", t_end=3.0)
+    d["outputs"] = {"sample_interval": d["outputs"]["sample_interval"]}
+    return d
 
 
 def calibrate(write: bool = True) -> dict[str, float]:
-    """Measure c0 and c1 on this machine (two basins of about 400 and 10 000 discs, each
-    stepped for 0.5 s after the kernels are loaded); cache them unless ``write`` is False."""
+    """Measure c0 and c1 on this machine (a collapsing column of about 200 and of about 3500
+    discs, after the kernels are loaded; some 10 s); cache them unless ``write`` is False."""
     from .run import simulate
 
-    simulate(_bed(8))  # load (or compile) every kernel first
+    simulate(_collapse(5.0))  # load (or compile) every kernel first
     pts = []
-    for n_side in (16, 80):
+    for resolution in (20.0, 80.0):
         t0 = time.perf_counter()
-        s = simulate(_bed(n_side))
+        s = simulate(_collapse(resolution))
         wall = time.perf_counter() - t0 - s.compile_time
         pts.append((s.n_discs, wall / max(s.steps + s.turn_on_steps, 1)))
     (n1, t1), (n2, t2) = pts
@@ -155,8 +152,16 @@ def estimate(scene: Any) -> Estimate:
             if b.fill is not None and b.role == "water"
         ]
         c = sound_speed(model)
+        water = [b for b in si.bodies if b.fill is not None and b.role == "water"]
         if depths and c > 0:
-            ton = min(ton_max, int(math.ceil(TURN_ON_TRANSITS * max(depths) / c / dt)))
+            h = max(depths)
+            if any(b.fill is not None and b.fill.packing == "polydisperse" for b in water):
+                t_on = TURN_ON_FALL_TIMES_POLYDISPERSE * math.sqrt(2.0 * h / model.gravity)
+            elif any(b.hold_during_turn_on for b in si.bodies):
+                t_on = TURN_ON_TRANSITS_HELD * h / c
+            else:
+                t_on = TURN_ON_TRANSITS_AT_REST * h / c
+            ton = min(ton_max, int(math.ceil(t_on / dt)))
     coef, source = throughput_model()
     n = model.n_discs
 
