@@ -276,38 +276,6 @@ def prescribed_speed(si: Scene, model: Model) -> float:
     return max(speeds)
 
 
-@dataclass
-class Estimate:
-    """What a scene will cost, before it runs (SI)."""
-
-    n_discs: int
-    n_elements: int
-    dt: float
-    dt_critical: float
-    dynamic_steps: int
-    max_turn_on_steps: int
-    particle_steps: int  # upper bound: turn-on at its max_time
-    wall_time: float  # s, at NOMINAL_RATE particle-steps/s
-
-    def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
-
-
-#: Particle-steps per second assumed by :func:`estimate` (2-core machine, see benchmarks/).
-NOMINAL_RATE = 5e6
-
-
-def estimate(scene: Scene | dict[str, Any] | str) -> Estimate:
-    """Zones, time step and steps of a scene, and a wall-time figure, without running it."""
-    si = to_si(parse_scene(scene))
-    model = build_model(si)
-    dt, dtc = time_step(si, model)
-    dyn = int(math.ceil(si.run.duration / dt - 1e-9))
-    ton = 1 if si.run.turn_on.skip else int(math.ceil(si.run.turn_on.max_time / dt))
-    ps = model.n_discs * (dyn + ton)
-    return Estimate(model.n_discs, model.n_elements, dt, dtc, dyn, ton, ps, ps / NOMINAL_RATE)
-
-
 def simulate(
     scene: Scene | dict[str, Any] | str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
