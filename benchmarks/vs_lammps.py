@@ -58,6 +58,14 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "engine"))
 
+# The timed engine worker gets the OpenMP wait policy asked for (default ACTIVE: threads spin
+# between parallel regions, the fastest on an idle machine); this parent only waits for it, and
+# with ACTIVE its own idle OpenMP threads (from the cross-check) would spin on a core the
+# worker needs: measured, 2-thread runs then came out slower than 1-thread ones.
+WORKER_OMP_WAIT = os.environ.get("OMP_WAIT_POLICY", "ACTIVE")
+if "--engine-worker" not in sys.argv:
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+
 if TYPE_CHECKING:
     from tsunami2d.stepper import Stepper
 
@@ -521,7 +529,7 @@ def engine_worker(args: argparse.Namespace) -> None:
 
 
 def run_engine(bed_file: Path, frictional: bool, nsteps: int, cores: int) -> dict[str, float]:
-    env = {**os.environ, "NUMBA_NUM_THREADS": str(cores)}
+    env = {**os.environ, "NUMBA_NUM_THREADS": str(cores), "OMP_WAIT_POLICY": WORKER_OMP_WAIT}
     cmd = [sys.executable, __file__, "--engine-worker", "--bed", str(bed_file)]
     cmd += ["--steps", str(nsteps), "--friction", str(int(frictional))]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True)

@@ -155,16 +155,29 @@ def build_model(scene: Scene) -> Model:
             f = body.fill
             if f.radius is None:
                 raise ValueError(f"bodies.{b_idx}.fill.radius is unset: build from to_si(scene)")
-            x, y, r = fill_polygon(
-                np.asarray(f.polygon, dtype=float),
-                f.radius,
-                f.packing,
-                polydispersity=f.polydispersity,
-                seed=f.seed,
-                angle_deg=f.angle,
-                origin=None if f.origin is None else np.asarray(f.origin, dtype=float),
-                clearance=f.clearance,
-            )
+            if f.packing == "random":
+                from .fill import random_fill
+
+                body_mat = scene.materials[body.material]
+                x, y, r = random_fill(
+                    np.asarray(f.polygon, dtype=float),
+                    f.radius,
+                    polydispersity=f.polydispersity,
+                    seed=f.seed,
+                    clearance=f.clearance,
+                    density=_density(body_mat, g),
+                )
+            else:
+                x, y, r = fill_polygon(
+                    np.asarray(f.polygon, dtype=float),
+                    f.radius,
+                    f.packing,
+                    polydispersity=f.polydispersity,
+                    seed=f.seed,
+                    angle_deg=f.angle,
+                    origin=None if f.origin is None else np.asarray(f.origin, dtype=float),
+                    clearance=f.clearance,
+                )
         else:
             d = np.asarray(body.discs, dtype=float)
             x, y, r = d[:, 0], d[:, 1], d[:, 2]

@@ -168,28 +168,49 @@ def dam_break(
     dimensionless time T = t sqrt(2 g / a) up to ``t_end``."""
     a = width
     h = height_ratio * a
-    r = a / width_over_radius
     scale = math.sqrt(a / (2.0 * G))  # s per unit of T
-    run_out = 12.0 * a
+    return _released_block(
+        "dam_break", "column", a, h, a / width_over_radius, sound_ratio, packing,
+        polydispersity, safety_factor, 12.0 * a, t_end * scale, frame_dt * scale,
+    )  # fmt: skip
+
+
+def _released_block(
+    name: str,
+    body: str,
+    length: float,
+    depth: float,
+    radius: float,
+    sound_ratio: float,
+    packing: str,
+    polydispersity: float,
+    safety_factor: float,
+    run_out: float,
+    duration: float,
+    interval: float,
+) -> dict[str, Any]:
+    """Water ``length`` x ``depth`` (m) against a back wall at x = 0, held until t = 0 and then
+    released onto a dry frictionless bed reaching ``run_out``; frames every ``interval``."""
     return {
-        "name": "dam_break",
-        "materials": _materials(r, h, sound_ratio),
-        "domain": {"xmin": -1.0, "xmax": run_out + 1.0, "ymin": -1.0, "ymax": 3.0 * h,
+        "name": name,
+        "materials": _materials(radius, depth, sound_ratio),
+        "domain": {"xmin": -1.0, "xmax": run_out + 1.0, "ymin": -1.0, "ymax": 4.0 * depth,
                    "on_exit": "remove"},
-        "bodies": [{"name": "column", "material": "water", "role": "water",
+        "bodies": [{"name": body, "material": "water", "role": "water",
                     "hold_during_turn_on": True,
-                    "fill": {"polygon": _box(0, 0, a, h), "radius": r, "packing": packing,
+                    "fill": {"polygon": _box(0, 0, length, depth), "radius": radius,
+                             "packing": packing,
                              "polydispersity": polydispersity if packing == "polydisperse"
                              else 0.0}}],
         "elements": [
             {"name": "bed", "material": "wall", "corners": _box(-0.5, -0.2, run_out, 0)},
-            {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 1.5 * h)},
+            {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 2.0 * depth)},
         ],
-        "disturbances": [{"kind": "release", "bodies": ["column"], "time": 0.0}],
-        "run": {"duration": t_end * scale, "safety_factor": safety_factor,
+        "disturbances": [{"kind": "release", "bodies": [body], "time": 0.0}],
+        "run": {"duration": duration, "safety_factor": safety_factor,
                 "turn_on": {"skip": True}},
-        "outputs": {"sample_interval": frame_dt * scale,
-                    "frames": {"interval": frame_dt * scale, "velocity": False}},
+        "outputs": {"sample_interval": interval,
+                    "frames": {"interval": interval, "velocity": False}},
     }  # fmt: skip
 
 
@@ -261,29 +282,11 @@ def ritter_reservoir(
     the earliest)."""
     h0 = depth
     L = length_over_depth * h0
-    r = h0 / depth_over_radius
     scale = math.sqrt(h0 / G)
-    run_out = L + 4.0 * t_end * h0
-    return {
-        "name": "ritter_reservoir",
-        "materials": _materials(r, h0, sound_ratio),
-        "domain": {"xmin": -1.0, "xmax": run_out + 1.0, "ymin": -1.0, "ymax": 4.0 * h0,
-                   "on_exit": "remove"},
-        "bodies": [{"name": "reservoir", "material": "water", "role": "water",
-                    "hold_during_turn_on": True,
-                    "fill": {"polygon": _box(0, 0, L, h0), "radius": r, "packing": packing,
-                             "polydispersity": polydispersity if packing == "polydisperse"
-                             else 0.0}}],
-        "elements": [
-            {"name": "bed", "material": "wall", "corners": _box(-0.5, -0.2, run_out, 0)},
-            {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 2.0 * h0)},
-        ],
-        "disturbances": [{"kind": "release", "bodies": ["reservoir"], "time": 0.0}],
-        "run": {"duration": t_end * scale, "safety_factor": safety_factor,
-                "turn_on": {"skip": True}},
-        "outputs": {"sample_interval": 0.1 * scale,
-                    "frames": {"interval": 0.1 * scale, "velocity": False}},
-    }  # fmt: skip
+    return _released_block(
+        "ritter_reservoir", "reservoir", L, h0, h0 / depth_over_radius, sound_ratio, packing,
+        polydispersity, safety_factor, L + 4.0 * t_end * h0, t_end * scale, 0.1 * scale,
+    )  # fmt: skip
 
 
 def depth_profile(x: np.ndarray, r: np.ndarray, slab: float, phi: float, x0: float) -> np.ndarray:
@@ -332,3 +335,93 @@ def measure_ritter(res: Result) -> Ritter:
     speed = float(np.polyfit(t[late], np.asarray(ends), 1)[0])
     xi_c = 2.0 - 3.0 * math.sqrt(RITTER_CONTOUR)
     return Ritter(speed / (xi_c * math.sqrt(G * h0)), float(np.mean(depths)) / (4.0 / 9.0 * h0))
+
+
+# --- long-wave celerity -------------------------------------------------------------------
+
+
+def celerity_channel(
+    depth_over_radius: float = 10.0,
+    *,
+    depth: float = 1.0,
+    length_over_depth: float = 40.0,
+    packing: str = "polydisperse",
+    polydispersity: float = 0.4,
+    sound_ratio: float = 20.0,
+    push: float = 0.05,
+    push_time: float = 10.0,
+    safety_factor: float = 0.2,
+    gauges: tuple[float, float] = (10.0, 30.0),
+) -> dict[str, Any]:
+    """A flat channel filled ``depth`` (m) deep, ``length_over_depth`` long, with a piston at
+    x = 0 that pushes ``push`` h forward smoothly (cosine ramp) over ``push_time`` in units of
+    sqrt(h / g): a long, small wave (length ~ push_time h). Gauges at x / h = ``gauges``."""
+    h = depth
+    L = length_over_depth * h
+    r = h / depth_over_radius
+    scale = math.sqrt(h / G)
+    T = push_time * scale
+    table = [
+        (T * k / 20.0, push * h * 0.5 * (1.0 - math.cos(math.pi * k / 20.0)), 0.0)
+        for k in range(21)
+    ]
+    duration = T + (gauges[1] * h) / math.sqrt(G * h) * 1.5
+    return {
+        "name": "celerity_channel",
+        "materials": _materials(r, h, sound_ratio),
+        "bodies": [{"name": "water", "material": "water", "role": "water",
+                    "fill": {"polygon": _box(0.0, 0, L, h), "radius": r, "packing": packing,
+                             "polydispersity": polydispersity if packing == "polydisperse"
+                             else 0.0}}],
+        "elements": [
+            {"name": "bed", "material": "wall", "corners": _box(-2.0, -0.2, L + 1, 0)},
+            {"name": "piston", "material": "wall", "corners": _box(-0.2, 0, 0, 2.5 * h)},
+            {"name": "end", "material": "wall", "corners": _box(L, 0, L + 1, 2.5 * h)},
+        ],
+        "disturbances": [{"kind": "motion", "elements": ["piston"], "quantity": "displacement",
+                          "table": table}],
+        "damping": {"local": {"normal": 0.5}},
+        "run": {"duration": duration, "safety_factor": safety_factor,
+                "turn_on": {"max_time": 30.0, "energy_ratio": 1e-7}},
+        "outputs": {"sample_interval": 0.02 * scale,
+                    "gauges": {"x": [gauges[0] * h, gauges[1] * h]},
+                    "frames": {"interval": duration, "velocity": False}},
+    }  # fmt: skip
+
+
+@dataclass
+class Celerity:
+    """Travel speed of the wave's half-height point between two gauges, against sqrt(g h)."""
+
+    speed_ratio: float  # (x2 - x1) / (t2 - t1) / sqrt(g h)
+    depth: float  # m, the settled depth (twice the water's centre of mass height)
+    amplitude: float  # m, the wave's height at the first gauge
+
+
+def measure_celerity(res: Result) -> Celerity:
+    """Times at which each gauge first reaches half the first gauge's peak elevation (linear
+    interpolation between samples); the depth is the settled one, from the first frame."""
+    assert res.gauges is not None and res.frames is not None and res.disc_mass is not None
+    m = res.disc_mass
+    pos = res.frames.position[0]
+    h = 2.0 * float(np.sum(m * pos[:, 1]) / m.sum())
+    t = np.asarray(res.gauges.time)
+    el = np.nan_to_num(np.asarray(res.gauges.elevation), nan=0.0)
+    # Smooth over five samples: a gauge reads the top of discs, rough at the scale of r.
+    kernel = np.ones(5) / 5.0
+    el = np.column_stack([np.convolve(el[:, k], kernel, mode="same") for k in range(el.shape[1])])
+    amp = float(el[:, 0].max())
+    times = []
+    for k in range(2):
+        above = np.flatnonzero(el[:, k] >= 0.5 * amp)
+        if above.size == 0:
+            return Celerity(math.nan, h, amp)
+        i = int(above[0])
+        if i == 0:
+            times.append(float(t[0]))
+            continue
+        e0, e1 = el[i - 1, k], el[i, k]
+        times.append(float(t[i - 1] + (t[i] - t[i - 1]) * (0.5 * amp - e0) / (e1 - e0)))
+    x = np.asarray(res.gauges.x)
+    c = float(x[1] - x[0]) / (times[1] - times[0])
+    return Celerity(c / math.sqrt(G * h), h, amp)

@@ -29,8 +29,20 @@ __all__ = ["PACKINGS", "count_estimate", "fill_polygon"]
 
 FloatArray = NDArray[np.float64]
 
-PACKINGS = ("square", "hex", "polydisperse")
+PACKINGS = ("square", "hex", "polydisperse", "random")
 DEFAULT_POLYDISPERSITY = 0.2
+#: Area fraction of the "random" fill's overlapping start (tsunami2d.fill), a little above
+#: random close packing (0.84).
+RANDOM_START_FRACTION = 0.85
+
+
+def random_start_ratio(p: float) -> float:
+    """The "random" fill's largest radius over its start sites' half spacing, for radii
+    uniform in [r (1 - p), r] at area fraction RANDOM_START_FRACTION."""
+    mean_r2 = 1.0 - p + p * p / 3.0
+    return math.sqrt(RANDOM_START_FRACTION * 2.0 * math.sqrt(3.0) / (math.pi * mean_r2))
+
+
 MAX_POLYDISPERSITY = 0.9
 _REL_SLACK = 1e-9
 
@@ -63,6 +75,8 @@ def _area_per_disc(radius: float, packing: str) -> float:
     # hex sites) 2r x sqrt(3) r.
     if packing == "square":
         return 4.0 * radius * radius
+    if packing == "random":  # one disc per start site (tsunami2d.fill)
+        radius = radius / random_start_ratio(DEFAULT_POLYDISPERSITY)
     return 2.0 * math.sqrt(3.0) * radius * radius
 
 
@@ -156,6 +170,8 @@ def fill_polygon(
     """
     r0 = _check_radius(radius)
     _check_packing(packing)
+    if packing == "random":
+        raise ValueError("the 'random' fill is made by tsunami2d.fill.random_fill")
     p = float(polydispersity)
     if not (math.isfinite(p) and 0.0 <= p < MAX_POLYDISPERSITY):
         raise ValueError(

@@ -110,9 +110,14 @@ class Fill(_Model):
         description="Disc radius (the largest, for polydisperse fills). A water fill may "
         "leave it out when run.accuracy is set: the preset picks it from the fill's depth.",
     )
-    packing: Literal["square", "hex", "polydisperse"] = "hex"
+    packing: Literal["square", "hex", "polydisperse", "random"] = Field(
+        "hex",
+        description="'random': a dense disordered fill jammed without gravity, free of stress "
+        "(water that passes the hydrostatic thrust; docs/accuracy.md).",
+    )
     polydispersity: Annotated[float, Field(ge=0, lt=0.9)] = Field(
-        0.0, description="Radii uniform in [r(1-p), r]; default 0.2 for 'polydisperse'."
+        0.0,
+        description="Radii uniform in [r(1-p), r]; default 0.2 for 'polydisperse' and 'random'.",
     )
     angle: Annotated[float, Dim("angle")] = Field(0.0, description="Lattice rotation, degrees.")
     origin: Annotated[Point | None, Dim("length")] = None
