@@ -47,7 +47,7 @@ PRESETS: dict[str, Preset] = {
         {
             "hydrostatics": "wall thrust 27-28 % low (h / r = 10, sound ratio 30, 2 seeds)",
             "ritter": "contour-speed + dam-depth error 0.33 (h0 / r = 10)",
-            "dam_break": "front RMS worse than 1.27 a (measured at a / r = 10; 5 not run)",
+            "dam_break": "front RMS worse than 1.2 a (measured at a / r = 10; 5 not run)",
         },
     ),
     "standard": Preset(
@@ -58,7 +58,7 @@ PRESETS: dict[str, Preset] = {
         {
             "hydrostatics": "wall thrust within 3 % (h / r = 15 and 25, sound ratio 30)",
             "ritter": "contour-speed + dam-depth error 0.14 (h0 / r = 20)",
-            "dam_break": "front RMS 1.27 a (a / r = 10)",
+            "dam_break": "front RMS 1.2 a (a / r = 10)",
         },
     ),
     "fine": Preset(
@@ -70,7 +70,7 @@ PRESETS: dict[str, Preset] = {
             "hydrostatics": "wall thrust within 3 % (measured up to h / r = 25)",
             "ritter": "contour-speed + dam-depth error 0.52 (h0 / r = 40: the contour runs "
             "30 % fast)",
-            "dam_break": "front RMS 0.14 a (a / r = 20)",
+            "dam_break": "front RMS 0.27-0.36 a (a / r = 20)",
         },
     ),
 }
