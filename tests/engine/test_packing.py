@@ -196,7 +196,10 @@ def test_unknown_packing_raises() -> None:
     with pytest.raises(ValueError, match="unknown packing 'cubic'"):
         fill_polygon(box(1, 1), 0.1, "cubic")
     with pytest.raises(ValueError, match="unknown packing"):
-        count_estimate(box(1, 1), 0.1, "random")
+        count_estimate(box(1, 1), 0.1, "cubic")
+    # 'random' is a packing, but one that tsunami2d.fill makes (it runs the engine).
+    with pytest.raises(ValueError, match="random_fill"):
+        fill_polygon(box(1, 1), 0.1, "random")
 
 
 @pytest.mark.parametrize("p", [-0.1, 0.9, 1.0, float("nan")])
