@@ -64,18 +64,20 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
 
 
 def hydrostatic_basin(
-    depth_over_radius: float = 25.0,
+    depth_over_radius: float = 15.0,
     *,
     depth: float = 4.0,
     width_over_depth: float = 2.0,
     packing: str = "polydisperse",
     polydispersity: float = 0.4,
-    sound_ratio: float = 60.0,
+    sound_ratio: float = 30.0,
     seed: int = 0,
     safety_factor: float = 0.2,
     bins: int = 8,
 ) -> dict[str, Any]:
-    """A basin ``depth`` (m, as filled) deep against a wall, settled and then sampled for 1 s."""
+    """A basin ``depth`` (m, as filled) deep against a wall, settled and then sampled for 1 s.
+    The defaults are the fill that met the 10 % aim (docs/accuracy.md): polydisperse p = 0.4,
+    h / r = 15, numerical sound speed 30 sqrt(g h)."""
     r = depth / depth_over_radius
     w = width_over_depth * depth
     h = depth
