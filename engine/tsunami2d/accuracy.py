@@ -76,6 +76,23 @@ PRESETS: dict[str, Preset] = {
 }
 
 
+def coating_stiffness(
+    density: float,
+    radius: float,
+    depth: float,
+    sound_ratio: float,
+    gravity: float,
+    thickness: float = 1.0,
+) -> float:
+    """Normal stiffness of a water disc's coating (N/m) giving a numerical sound speed
+    c = 2 r sqrt(k_c / m) of ``sound_ratio`` sqrt(g h) for discs of ``radius`` (m) and
+    ``density`` (kg/m^3) in water ``depth`` (m) deep. Two coatings act in series, so the
+    contact spring is k_c = k / 2 and the coating is twice the contact spring."""
+    m = density * math.pi * radius * radius * thickness
+    c = sound_ratio * math.sqrt(gravity * depth)
+    return 2.0 * m * (c / (2.0 * radius)) ** 2
+
+
 def fill_depth(polygon: Any) -> float:
     """Vertical extent of a fill polygon (its length unit)."""
     ys = [float(p[1]) for p in polygon]
@@ -107,7 +124,7 @@ def apply_preset(data: dict[str, Any], gravity: float) -> dict[str, Any]:
         mat = data["materials"][mat_name]
         if mat.get("normal_stiffness") is None and mat.get("bulk_modulus") is None:
             rho = mat.get("density") or mat["unit_weight"] / gravity
-            m = rho * math.pi * radius * radius * float(data.get("thickness", 1.0))
-            c = pre.sound_ratio * math.sqrt(gravity * depth)
-            mat["normal_stiffness"] = 2.0 * m * (c / (2.0 * radius)) ** 2
+            mat["normal_stiffness"] = coating_stiffness(
+                rho, radius, depth, pre.sound_ratio, gravity, float(data.get("thickness", 1.0))
+            )
     return data

@@ -134,7 +134,7 @@ def sound_speed(model: Any) -> float:
 def estimate(scene: Any) -> Estimate:
     """Zones, time step, steps, memory and wall time of a scene (Scene, dict or JSON text),
     without running it; and the errors its accuracy preset gave on the reference cases."""
-    from .accuracy import PRESETS
+    from .accuracy import PRESETS, fill_depth
     from .model import build_model
     from .run import time_step
     from .scene import parse_scene, to_si
@@ -147,7 +147,7 @@ def estimate(scene: Any) -> Estimate:
     ton = ton_max
     if not si.run.turn_on.skip:
         depths = [
-            max(p[1] for p in b.fill.polygon) - min(p[1] for p in b.fill.polygon)
+            fill_depth(b.fill.polygon)
             for b in si.bodies
             if b.fill is not None and b.role == "water"
         ]

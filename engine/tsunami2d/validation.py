@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .accuracy import coating_stiffness
 from .results import Result
 
 G = 9.80665
@@ -37,18 +38,8 @@ MARTIN_MOYCE_N2_2 = np.array([
 WATER_DENSITY = 1000.0  # kg/m^3
 
 
-def coating_stiffness(radius: float, depth: float, sound_ratio: float) -> float:
-    """Normal stiffness of a water disc's coating (N/m per m of thickness) giving a numerical
-    sound speed c = 2 r sqrt(k_c / m) of ``sound_ratio`` times sqrt(g h) for discs of
-    ``radius`` (m) in water ``depth`` (m) deep. Two coatings act in series, so the contact
-    spring is k_c = k / 2 and the coating is twice the contact spring."""
-    m = WATER_DENSITY * math.pi * radius * radius
-    c = sound_ratio * math.sqrt(G * depth)
-    return 2.0 * m * (c / (2.0 * radius)) ** 2
-
-
 def _materials(radius: float, depth: float, sound_ratio: float) -> dict[str, Any]:
-    k = coating_stiffness(radius, depth, sound_ratio)
+    k = coating_stiffness(WATER_DENSITY, radius, depth, sound_ratio, G)
     return {
         "water": {"density": WATER_DENSITY, "normal_stiffness": k},
         # Walls 10x stiffer than the water: the contact is then governed by the water.
