@@ -21,6 +21,9 @@ normal force as a compressive magnitude fn >= 0, the same law):
 Material pair tables are (nm, nm) arrays indexed by the zones' material ids, passed together as
 ``laws`` = (kn, ks, mu = tan phi, cohesion, zeta_n, zeta_s, envelope count, envelope sigma,
 envelope tau); the plan decides whether the frictional (shear) branch and the dashpots run.
+Energy books (with ``track``): slip is booked here, with the trapezoid rule, and so is the
+energy of a shear spring dropped as its contact opens; the dashpots' power is booked by the
+gather with the step's mean velocity, from the dashpot forces stored here (``dash``).
 """
 
 from __future__ import annotations
@@ -72,15 +75,28 @@ def shear_update(s, vt, dt, ks, cs, fmax):
         fs = math.copysign(fmax, fs)
         s_new = fs - cs * vt
         if ks > 0.0:
-            # Work the spring force did over the step less the change of its stored energy;
-            # (s_trial^2 - s_new^2) / 2 ks would book 1/2 ks (vt dt)^2 more per step of slip.
-            lost = s_new * vt * dt - 0.5 * (s_new * s_new - s * s) / ks
+            # The spring force over the step (trapezoid, (s + s_new) / 2) times the slip,
+            # (s_trial - s_new) / ks: the work the spring did, (s + s_new) / 2 vt dt, less the
+            # change of its stored energy. It is the form in which an elastic step books
+            # exactly its stored energy, so that both telescope against the work leapfrog
+            # does, s_n (vt(n-1/2) + vt(n+1/2)) / 2 dt: second order. (With s_new vt dt the
+            # error was (s_new - s) vt dt / 2 per step of slip, first order;
+            # (s_trial^2 - s_new^2) / 2 ks books 1/2 ks (vt dt)^2 more per step of slip.)
+            lost = 0.5 * (s + s_new) * (s_trial - s_new) / ks
         return s_new, fs, lost
     return s_trial, fs, lost
 
 
+@nb.njit(inline="always", **_JIT)
+def unloaded(s, ks):
+    """Energy (J) of a shear spring holding force s that is dropped as its contact opens:
+    dissipated. (On slip the spring is reset so that spring + dashpot = cap, so near
+    separation, where the cap goes to zero, it holds -cs vt: 2 zeta^2 m vt^2 of energy.)"""
+    return 0.5 * s * s / ks if ks > 0.0 else 0.0
+
+
 @nb.njit(parallel=True, **_JIT)
-def disc_pairs(
+def pair_forces(
     x,
     y,
     vx,
@@ -105,10 +121,24 @@ def disc_pairs(
     fy,
     tq,
     diss,
+    dash,
+    pdx,
+    pdy,
+    pdt,
+    dfx,
+    dfy,
+    dtq,
     mass_dashpot=False,
 ):
     """Forces of every listed disc pair. Writes the pair force on the first disc (pfx, pfy) and
-    the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq)."""
+    the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq).
+
+    With ``dash`` (dashpots on and the energy budget tracked) it does the same for the dashpot
+    part of the force (pdx, pdy, pdt per pair; dfx, dfy, dtq per row owner), whose power the
+    gather books with the step's mean velocity (:func:`tsunami2d.integrate.gather_kick_drift`).
+    The dashpot part is the spring force minus the force applied: cn vn and cs vt, or, when the
+    normal force is clipped at zero, kn overlap (the dashpot then cancels the spring, and takes
+    the energy the spring gives up). Without ``dash`` those arrays may be empty."""
     kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
     n = x.size
     for i in nb.prange(n):
@@ -116,6 +146,9 @@ def disc_pairs(
         fyi = 0.0
         tqi = 0.0
         di = 0.0
+        dxi = 0.0
+        dyi = 0.0
+        dti = 0.0
         xi = x[i]
         yi = y[i]
         ri = r[i]
@@ -130,7 +163,13 @@ def disc_pairs(
                 pfx[k] = 0.0
                 pfy[k] = 0.0
                 pft[k] = 0.0
+                if track and frictional and hist[k] != 0.0:
+                    di += unloaded(hist[k], ks_t[mi, mat[j]])
                 hist[k] = 0.0  # contact lost: the shear spring is unloaded
+                if dash:
+                    pdx[k] = 0.0
+                    pdy[k] = 0.0
+                    pdt[k] = 0.0
                 continue
             d = math.sqrt(d2)
             nx = dx / d
@@ -152,9 +191,8 @@ def disc_pairs(
                 fn -= cn * vn
             if fn < 0.0:
                 fn = 0.0
-            elif track and damped:
-                di += cn * vn * vn * dt
             fs = 0.0
+            fds = 0.0
             if frictional:
                 w = ri * om[i] + r[j] * om[j]
                 vt = -rvx * ny + rvy * nx - w
@@ -177,8 +215,20 @@ def disc_pairs(
                 )
                 s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
                 hist[k] = s_new
+                fds = fs - s_new
                 if track:
-                    di += lost + (fs - s_new) * vt * dt
+                    di += lost
+            if dash:
+                # Dashpot part of the force on i: +fdn n + fds t.
+                fdn = kn * overlap - fn
+                dxk = fdn * nx - fds * ny
+                dyk = fdn * ny + fds * nx
+                pdx[k] = dxk
+                pdy[k] = dyk
+                pdt[k] = fds
+                dxi += dxk
+                dyi += dyk
+                dti += ri * fds
             fxk = -fn * nx - fs * ny
             fyk = -fn * ny + fs * nx
             pfx[k] = fxk
@@ -192,6 +242,22 @@ def disc_pairs(
         tq[i] = tqi
         if track:
             diss[i] += di
+        if dash:
+            dfx[i] = dxi
+            dfy[i] = dyi
+            dtq[i] = dti
+
+
+@nb.njit(**_JIT)
+def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickness, dt,
+               frictional, damped, track, hist, pfx, pfy, pft, fx, fy, tq, diss,
+               mass_dashpot=False):  # fmt: skip
+    """:func:`pair_forces` without the dashpots' books (``dash`` off): the forces of one
+    evaluation. With ``track`` only slip is booked; the step loop books the dashpots."""
+    e = np.zeros(0)
+    pair_forces(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickness, dt,
+                frictional, damped, track, hist, pfx, pfy, pft, fx, fy, tq, diss, False, e, e,
+                e, e, e, e, mass_dashpot)  # fmt: skip
 
 
 @nb.njit(inline="always", **_JIT)
@@ -245,7 +311,7 @@ def closest_on_quad(px, py, c):
 
 
 @nb.njit(parallel=True, **_JIT)
-def disc_elements(
+def element_forces(
     x,
     y,
     vx,
@@ -278,11 +344,18 @@ def disc_elements(
     tq,
     diss,
     work,
+    dash,
+    dfx,
+    dfy,
+    dtq,
     mass_dashpot=False,
 ):
     """Add disc-element contact forces to each disc's sum. With ``store``, keep each contact's
     force on the disc and its point for wall-force recorders. ``work`` accumulates the work
-    moving elements do on the disc (J) when ``track``."""
+    moving elements do on the disc (J) when ``track``. With ``dash``, the dashpot part of the
+    force on the disc (defined as in :func:`disc_pairs`) is added to (dfx, dfy, dtq) for the
+    gather, which books its power with the disc's mean velocity; the element's share, at the
+    element's velocity at t_n (as its work is booked), is booked here."""
     kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
     n = x.size
     for i in nb.prange(n):
@@ -297,6 +370,8 @@ def disc_elements(
             dist, nx, ny, qx, qy = closest_on_quad(x[i], y[i], corners[e])
             overlap = ri - dist
             if overlap <= 0.0:
+                if track and frictional and ehist[k] != 0.0:
+                    diss[i] += unloaded(ehist[k], ks_t[mi, emat[e]])
                 ehist[k] = 0.0
                 if store:
                     efx[k] = 0.0
@@ -321,9 +396,8 @@ def disc_elements(
                 fn -= cn * vn
             if fn < 0.0:
                 fn = 0.0
-            elif track and damped:
-                diss[i] += cn * vn * vn * dt
             fs = 0.0
+            fds = 0.0
             if frictional:
                 # Tangential slip of the disc's contact point relative to the element.
                 vt = -rvx * ny + rvy * nx - ri * om[i]
@@ -348,8 +422,19 @@ def disc_elements(
                 ehist[k] = s_new
                 # The spring resists the disc's slip: force on the disc is -fs along t.
                 fs = -fsr
+                fds = s_new - fsr
                 if track:
-                    diss[i] += lost + (fsr - s_new) * vt * dt
+                    diss[i] += lost
+            if dash:
+                # Dashpot part of the force on the disc: -fdn n + fds t (torque -r fds).
+                fdn = kn * overlap - fn
+                dxk = -fdn * nx - fds * ny
+                dyk = -fdn * ny + fds * nx
+                dfx[i] += dxk
+                dfy[i] += dyk
+                dtq[i] -= ri * fds
+                # The element takes the opposite force at q: its share of the dashpot's power.
+                diss[i] += (dxk * wvx + dyk * wvy) * dt
             fxk = fn * nx - fs * ny
             fyk = fn * ny + fs * nx
             fx[i] += fxk
@@ -362,6 +447,18 @@ def disc_elements(
                 eqy[k] = qy
             if track:
                 work[i] += (fxk * wvx + fyk * wvy) * dt
+
+
+@nb.njit(**_JIT)
+def disc_elements(x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
+                  emat, laws, thickness, dt, frictional, damped, track, store, ehist, efx, efy,
+                  eqx, eqy, fx, fy, tq, diss, work, mass_dashpot=False):  # fmt: skip
+    """:func:`element_forces` without the dashpots' books (``dash`` off), as
+    :func:`disc_pairs`."""
+    e = np.zeros(0)
+    element_forces(x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
+                   emat, laws, thickness, dt, frictional, damped, track, store, ehist, efx, efy,
+                   eqx, eqy, fx, fy, tq, diss, work, False, e, e, e, mass_dashpot)  # fmt: skip
 
 
 @nb.njit(parallel=True, **_JIT)

@@ -80,10 +80,22 @@ def gather_kick_drift(
     track,
     diss,
     work,
+    dash,
+    pdx,
+    pdy,
+    pdt,
+    dfx,
+    dfy,
+    dtq,
     out_disp2,
 ):
     """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units;
-    (gx, gy) is the body acceleration (gravity and base-frame inertia), g gravity's size."""
+    (gx, gy) is the body acceleration (gravity and base-frame inertia), g gravity's size.
+
+    With ``dash`` it gathers the dashpot part of each disc's force the same way (dfx, dfy, dtq
+    started by the contact kernels, pdx, pdy, pdt per pair) and books its power with the
+    step's mean velocity, -F_d . (v(n-1/2) + v(n+1/2))/2 dt: the work it does in leapfrog,
+    exactly, so that the dashpots' books are as accurate as the kinetic energy's."""
     n = x.size
     h = 0.5 * alpha_g * dt
     c0 = (1.0 - h) / (1.0 + h)
@@ -107,6 +119,18 @@ def gather_kick_drift(
             tq[i] = tqi
             if free[i] == 0:
                 continue
+            dxi = 0.0
+            dyi = 0.0
+            dti = 0.0
+            if dash:
+                dxi = dfx[i]
+                dyi = dfy[i]
+                dti = dtq[i]
+                for m in range(trow_start[i], trow_start[i + 1]):
+                    k = tpair[m]
+                    dxi -= pdx[k]
+                    dyi -= pdy[k]
+                    dti += r[i] * pdt[k]
             if save_prev:
                 vxp[i] = vx[i]
                 vyp[i] = vy[i]
@@ -124,6 +148,9 @@ def gather_kick_drift(
                     vmy = 0.5 * (vyo + vy[i])
                     work[i] += ((kax[i] - gx) / im - fxi) * vmx * dt
                     work[i] += ((kay[i] - gy) / im - fyi) * vmy * dt
+                    if dash:
+                        # Its spin is not integrated: it turns at om (if at all).
+                        diss[i] -= (dxi * vmx + dyi * vmy + dti * om[i]) * dt
                 if drift:
                     x[i] += vx[i] * dt
                     y[i] += vy[i] * dt
@@ -146,6 +173,8 @@ def gather_kick_drift(
                 vmy = 0.5 * (vyo + vy[i])
                 if alpha_g > 0.0:
                     diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+                if dash:
+                    diss[i] -= (dxi * vmx + dyi * vmy) * dt
                 # Work of the base-shaking inertial force (gravity is in the potential).
                 work[i] += (gx * vmx + (gy + g) * vmy) / im * dt
             if rotate:
@@ -156,6 +185,8 @@ def gather_kick_drift(
                 if track and alpha_g > 0.0 and inv_i[i] > 0.0:
                     wm = 0.5 * (omo + om[i])
                     diss[i] += alpha_g / inv_i[i] * wm * wm * dt
+                if dash:
+                    diss[i] -= dti * 0.5 * (omo + om[i]) * dt
             if drift:
                 x[i] += vx[i] * dt
                 y[i] += vy[i] * dt
@@ -287,6 +318,17 @@ def run_steps(
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     gx = 0.0
     gy = -g
+    # The dashpots' books (see gather_kick_drift): scratch that each step's contact kernels
+    # overwrite before the gather reads it, only when the budget is tracked and dashpots exist.
+    dash = track and damped
+    npd = pair_j.size if dash else 0
+    nd = x.size if dash else 0
+    pdx = np.empty(npd)
+    pdy = np.empty(npd)
+    pdt = np.empty(npd)
+    dfx = np.empty(nd)
+    dfy = np.empty(nd)
+    dtq = np.empty(nd)
     e2 = 0.0
     done = 0
     while done < nsteps:
@@ -304,7 +346,7 @@ def run_steps(
         if base:
             gx = -_interp(b_tab, 0, b_tab.shape[0], t, 1)
             gy = -g - _interp(b_tab, 0, b_tab.shape[0], t, 2)
-        contacts.disc_pairs(
+        contacts.pair_forces(
             x,
             y,
             vx,
@@ -329,10 +371,17 @@ def run_steps(
             fy,
             tq,
             diss,
+            dash,
+            pdx,
+            pdy,
+            pdt,
+            dfx,
+            dfy,
+            dtq,
             mass_dashpot,
         )
         if has_elements:
-            contacts.disc_elements(
+            contacts.element_forces(
                 x,
                 y,
                 vx,
@@ -365,6 +414,10 @@ def run_steps(
                 tq,
                 diss,
                 work,
+                dash,
+                dfx,
+                dfy,
+                dtq,
                 mass_dashpot,
             )
         hold = stop_before_drift and done == nsteps - 1
@@ -408,6 +461,13 @@ def run_steps(
             track,
             diss,
             work,
+            dash,
+            pdx,
+            pdy,
+            pdt,
+            dfx,
+            dfy,
+            dtq,
             disp2,
         )
         done += 1

@@ -8,10 +8,9 @@ disc out of every element at every frame, and keep its energy books within GAIN_
 and LOSS_BOUND (loss) of the larger of the initial potential energy and the work put in.
 
 One friction angle for all the discs of a scene. Frictionless scenes (no cohesion either, so
-no shear springs) must pass. Frictional ones are an expected failure (strict: it turns into a
-failure once fixed) until contacts.py books slip correctly: it books 1/2 ks (vt dt)^2 of slip
-dissipation per step that no force did, so the books gain (up to ~6 % measured) and the
-energy watchdog fires on sound runs (docs/stability.md).
+no shear springs) and frictional ones must pass alike. (A frictional draw gained 1.24 %,
+above the bound, until slip was booked with the trapezoid rule and the energy of a reset
+shear spring dropped with its contact was booked as dissipated: docs/stability.md.)
 
 Few examples, each a fraction of a second of simulated time, so that the file runs in well
 under a minute (hypothesis' deadline is off: the first example pays for loading the kernels).
@@ -24,8 +23,7 @@ import tempfile
 from typing import Any
 
 import numpy as np
-import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tsunami2d
@@ -33,12 +31,13 @@ from tsunami2d.geometry import points_in_polygon
 
 #: Bounds of the energy books, fractions of max(initial potential energy, input work).
 #: Gain: energy the numerics create, the signature of an instability; the watchdog stops a
-#: run at 5 %, undamped random scenes measured at most 0.25 % (docs/stability.md).
+#: run at 5 %; measured at most 0.60 % over 80 frictional and 0.39 % over 40 frictionless
+#: draws (docs/stability.md).
 GAIN_BOUND = 0.01
-#: Loss: with dashpots the books lose what contacts.py does not book yet (a dashpot clipped
-#: at zero force takes the spring's energy unbooked; measured up to 4 % of the potential
-#: energy when dropped discs bounce at zeta = 0.3, docs/stability.md).
-LOSS_BOUND = 0.10
+#: Loss: energy the numerics lose. Measured at most 1.7 % over 80 frictional and 1.4 % over
+#: 40 frictionless draws of this file's strategies (docs/stability.md); 10 % before the
+#: dashpots' books (a dashpot clipped at zero force took the spring's energy unbooked).
+LOSS_BOUND = 0.03
 BOX_W, BOX_H = 1.0, 0.8  # m, inside of the box
 T = 0.05  # m, element thickness
 
@@ -221,14 +220,7 @@ def test_random_frictionless_scene_stays_stable(**draw: Any) -> None:
     check_random_scene(**draw)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="energy books of dashpots are first order and miss the energy a dashpot absorbs "
-    "when the normal force is clipped at zero (docs/stability.md, items 2-3); the slip booking "
-    "of contacts.shear_update is fixed, and the worst draw now gains 1.5 % (bound 1 %)",
-)
 @settings(max_examples=10, deadline=None, derandomize=True, database=None,
-          phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking: known failure
           suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 @given(**SCENES, friction=st.sampled_from([20.0, 35.0]))
 def test_random_frictional_scene_stays_stable(**draw: Any) -> None:
