@@ -135,16 +135,25 @@ def build_events(scene: Scene, body_names: list[str]) -> list[Disturbance]:
 # -- kinematics ---------------------------------------------------------------------------------
 def ramp(t: F64, start: float, duration: float, shape: str) -> tuple[F64, F64]:
     """Fraction 0..1 of a ramp and its rate (1/s) at times t: linear, or the smooth step
-    3 s^2 - 2 s^3 (zero rate at both ends)."""
+    3 s^2 - 2 s^3 (zero rate at both ends). The rate is that of the ramp from its start to its
+    end, both included (the linear ramp's is 1 / duration there)."""
     s = np.clip((t - start) / duration, 0.0, 1.0)
-    inside = (t > start) & (t < start + duration)
+    inside = (t >= start) & (t <= start + duration)
     if shape == "linear":
         return s, np.where(inside, 1.0 / duration, 0.0)
     return 3 * s**2 - 2 * s**3, np.where(inside, 6 * s * (1 - s) / duration, 0.0)
 
 
 def _ramp_times(start: float, duration: float) -> F64:
-    return np.concatenate([[0.0], start + duration * np.linspace(0.0, 1.0, RAMP_SAMPLES)])
+    """Table times of a ramp: its samples, t = 0, and one row just before its start and one
+    just after its end. The step loop interpolates the table linearly, the displacement and the
+    rate alike: with those two rows the linear ramp's rate steps from 0 to 1 / duration (and
+    back) where its displacement bends, as the rate of a piecewise-linear displacement does.
+    Without them, it rose over the first sample interval and fell over the last, and the
+    element's velocity disagreed with its motion there (the work booked for it too)."""
+    eps = max(1e-9 * duration, 8.0 * float(np.spacing(abs(start) + duration)))
+    samples = start + duration * np.linspace(0.0, 1.0, RAMP_SAMPLES)
+    return np.concatenate([[0.0, start - eps], samples, [start + duration + eps]])
 
 
 def history(rows: F64, quantity: str) -> tuple[F64, F64, F64, F64, F64]:
