@@ -68,7 +68,8 @@ def run_and_check(scene: dict[str, Any], tmp_path: Any, energy_bound: float) -> 
 
 def test_stiffness_contrast_rock_1000x_water(tmp_path: Any) -> None:
     """Rock blocks 1000x stiffer than the water they fall into: the time step follows the
-    stiffest contact, the run stays stable; books within 2 % (damped contacts)."""
+    stiffest contact, the run stays stable; books within 0.1 % (damped contacts; measured
+    0.0025 %, 0.31 % before the dashpots' books were second order)."""
     sc = basin(water_k=1e6, base_k=1e9)
     sc["materials"]["rock"] = {"unit_weight": 150.0, "normal_stiffness": 1e9}
     sc["bodies"].append({"name": "rock", "material": "rock", "role": "rock",
@@ -76,12 +77,13 @@ def test_stiffness_contrast_rock_1000x_water(tmp_path: Any) -> None:
                          "fill": {"polygon": [[60, 60], [120, 60], [120, 80], [60, 80]],
                                   "radius": 4.0, "packing": "hex"}})  # fmt: skip
     sc["disturbances"] = [{"kind": "release", "bodies": ["rock"]}]
-    run_and_check(sc, tmp_path, 0.02)
+    run_and_check(sc, tmp_path, 0.001)
 
 
 def test_fast_impactor_over_a_thin_bed(tmp_path: Any) -> None:
     """A 300 ft/s block dives into 40 ft of water over a 2 ft thick bed: the kinematic limit
-    of the time step keeps it from tunnelling; nothing crosses the bed."""
+    of the time step keeps it from tunnelling; nothing crosses the bed. Books within 1.5 %
+    (measured 0.47 %; 2.3 % before the dashpots' books were second order)."""
     sc = basin()
     sc["materials"]["rock"] = {"unit_weight": 150.0, "normal_stiffness": 1e7}
     sc["bodies"].append({"name": "meteor", "material": "rock", "role": "impactor",
@@ -89,25 +91,27 @@ def test_fast_impactor_over_a_thin_bed(tmp_path: Any) -> None:
                          "discs": [[100, 70, 4.0], [108, 70, 4.0], [104, 77, 4.0]]})  # fmt: skip
     sc["disturbances"] = [{"kind": "impact", "body": "meteor", "velocity": [0.0, -300.0]}]
     sc["domain"]["ymax"] = 3000
-    run_and_check(sc, tmp_path, 0.05)
+    run_and_check(sc, tmp_path, 0.015)
 
 
 def test_fault_offset_20_ft_in_a_tenth_of_a_second(tmp_path: Any) -> None:
     """The middle bed segment (40 ft deep block) jumps 20 ft up in 0.1 s under 40 ft of water,
     the most violent push of the suite (200 ft/s; the work put in is ~37x the initial potential
-    energy). Books within 8 % of the initial potential energy (measured 6.0 %): what is left is
-    the dashpots' bookkeeping in contacts.py (docs/stability.md), not the element's work."""
+    energy). Books within 4 % of the initial potential energy (measured 1.86 %, second order
+    in the time step: 0.46 % and 0.11 % at half and a quarter of it; 6.0 % when the dashpots'
+    books were first order, docs/stability.md)."""
     sc = basin()
     sc["disturbances"] = [{"kind": "fault", "elements": ["bed_b"], "offset": [0, 20],
                            "rise_time": 0.1, "shape": "linear"}]  # fmt: skip
-    run_and_check(sc, tmp_path, 0.08)
+    run_and_check(sc, tmp_path, 0.04)
 
 
 def test_fault_offset_undamped_books_the_element_work(tmp_path: Any) -> None:
     """The same fault without dashpots, sampled every 0.01 s so that the push is seen while
     it acts: the books, with the element's work summed by the trapezoid rule (second order),
-    stay within 2 % of the initial potential energy (measured 1.1 %, i.e. 0.03 % of the work
-    put in; with the work of each step booked whole at its start, 18 %)."""
+    stay within 2 % of the initial potential energy (measured 1.06 %, a transient during the
+    push, 0.46 % at the end; 0.35 % and 0.10 % at half and a quarter of the time step: second
+    order. With the work of each step booked whole at its start, 18 %)."""
     sc = basin()
     sc["damping"] = {"local": {"normal": 0.0}}
     sc["outputs"]["sample_interval"] = 0.01
@@ -117,16 +121,18 @@ def test_fault_offset_undamped_books_the_element_work(tmp_path: Any) -> None:
 
 
 def test_tilt_10_degrees_in_one_second(tmp_path: Any) -> None:
-    """The whole basin turns 10 deg about its centre in 1 s."""
+    """The whole basin turns 10 deg about its centre in 1 s. Books within 0.1 % (measured
+    0.020 %; 0.19 % before the dashpots' books were second order)."""
     sc = basin()
     sc["disturbances"] = [{"kind": "tilt", "angle": 10.0, "pivot": [100, 0], "duration": 1.0}]
-    run_and_check(sc, tmp_path, 0.05)
+    run_and_check(sc, tmp_path, 0.001)
 
 
 def test_scene_generated_with_30_percent_overlaps(tmp_path: Any) -> None:
     """Explicit discs placed overlapping by 30 % of their diameter (centre distance 1.4 r, an
     overlap of 0.6 r, beyond the watchdog's 0.5 r): turn-on relaxes them without explosion
-    and ends only once overlaps are within its tolerance."""
+    and ends only once overlaps are within its tolerance. Books within 1e-4 (measured
+    2.6e-9)."""
     r = 2.5
     xs = np.arange(5.0, 195.0, 1.4 * r)
     ys = np.arange(r, 30.0, 1.4 * r)
@@ -134,7 +140,7 @@ def test_scene_generated_with_30_percent_overlaps(tmp_path: Any) -> None:
     sc = basin()
     sc["bodies"][0] = {"name": "water", "material": "water", "role": "water", "discs": discs}
     sc["run"]["turn_on"]["max_time"] = 60.0  # the released spring energy takes a while to damp
-    summary = run_and_check(sc, tmp_path, 0.05)
+    summary = run_and_check(sc, tmp_path, 1e-4)
     assert summary.turn_on_steps > 100
     assert not summary.warnings
 
