@@ -140,7 +140,7 @@ def estimate(scene: Any) -> Estimate:
     from .scene import parse_scene, to_si
 
     si = to_si(parse_scene(scene))
-    model = build_model(si)
+    model = build_model(si, settle_fills=False)  # a fluid fill settles in the run, not here
     dt, dtc = time_step(si, model)
     dyn = int(math.ceil(si.run.duration / dt - 1e-9))
     ton_max = 1 if si.run.turn_on.skip else int(math.ceil(si.run.turn_on.max_time / dt))
@@ -155,7 +155,10 @@ def estimate(scene: Any) -> Estimate:
         water = [b for b in si.bodies if b.fill is not None and b.role == "water"]
         if depths and c > 0:
             h = max(depths)
-            if any(b.fill is not None and b.fill.packing == "polydisperse" for b in water):
+            # A loose fill collapses: under gravity in the run's turn-on ('polydisperse') or
+            # in the fill's own settling before it ('fluid'), at about the same cost.
+            if any(b.fill is not None and b.fill.packing in ("polydisperse", "fluid")
+                   for b in water):  # fmt: skip
                 t_on = TURN_ON_FALL_TIMES_POLYDISPERSE * math.sqrt(2.0 * h / model.gravity)
             elif any(b.hold_during_turn_on for b in si.bodies):
                 t_on = TURN_ON_TRANSITS_HELD * h / c

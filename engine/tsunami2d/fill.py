@@ -1,4 +1,15 @@
-"""The "random" fill: a dense, disordered disc packing jammed in its polygon without gravity.
+"""Fills made by the engine's own contact dynamics, for water: "fluid" (the default water fill:
+settled under gravity to the polygon's top) and "random" (jammed without gravity).
+
+"fluid": a loose polydisperse fill (radii uniform in [0.6 r, r]) collapses under gravity and
+settles by about a third of its depth. Settled that way, disc water passes nearly the whole
+hydrostatic thrust to a wall (docs/accuracy.md), because the stress it locks in is formed by
+flow. So the polygon is filled loose, topped up with more loose discs in a column above its
+top edge (the still-water level), and the whole settles under gravity inside walls on the
+polygon's edges; the discs above the top are then taken off. The result stands at the
+polygon's level, at rest under gravity, before the scene's own turn-on starts.
+
+"random":
 
 Why: disc water passes the hydrostatic thrust to a wall only if its packing is disordered and
 nearly free of stress when gravity comes on (a lattice passes a third; a loose fill settles by
@@ -22,7 +33,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .geometry import distance_to_segments, orient_ccw, points_in_polygon, polygon_area
+from .geometry import (
+    distance_to_segments,
+    orient_ccw,
+    points_in_polygon,
+    polygon_area,
+    top_edges,
+)
 from .scene.packing import fill_polygon, random_start_ratio
 
 FloatArray = NDArray[np.float64]
@@ -83,6 +100,154 @@ def _relax(
     s.phase = _phase(scene, model, plan, turn_on=False)
     s.advance(RELAX_STEPS)
     return s.by_gid(s.x), s.by_gid(s.y)
+
+
+def _union_with_top_columns(poly: FloatArray, height: float) -> tuple[FloatArray, float, float]:
+    """The CCW polygon with a column ``height`` high raised on each of its top edges (edges
+    along its highest y: the still-water level); returns (polygon, level, top width)."""
+    level = float(poly[:, 1].max())
+    tol = 1e-9 * float(np.ptp(poly, axis=0).max())
+    out: list[list[float]] = []
+    width = 0.0
+    n = poly.shape[0]
+    for k in range(n):
+        a, b = poly[k], poly[(k + 1) % n]
+        out.append(a.tolist())
+        if abs(a[1] - level) <= tol and abs(b[1] - level) <= tol and b[0] < a[0]:
+            # CCW: a top edge runs right to left; go up, across and down instead.
+            out.append([a[0], level + height])
+            out.append([b[0], level + height])
+            width += float(a[0] - b[0])
+    return np.asarray(out), level, width
+
+
+def _settle(
+    x: FloatArray,
+    y: FloatArray,
+    r: FloatArray,
+    walls: FloatArray,
+    material: dict[str, Any],
+    wall_stiffness: float,
+    gravity: float,
+    thickness: float,
+    inset: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Gravity turn-on (the scene's own, tsunami2d.run) of the discs inside the polygon
+    ``walls`` (edges moved ``inset`` in); returns the settled centres."""
+    from .model import build_model
+    from .physics_plan import make_plan
+    from .run import _domain, _phase, _turn_on, time_step
+    from .scene.schema import Scene
+    from .stepper import Stepper
+
+    depth = float(np.ptp(walls[:, 1]))
+    scene = Scene.model_validate({
+        "thickness": thickness,
+        "materials": {"w": material, "box": {"density": 1000.0,
+                                            "normal_stiffness": wall_stiffness}},
+        "bodies": [{"name": "fill", "material": "w", "role": "water",
+                    "discs": np.column_stack((x, y, r)).tolist()}],
+        "elements": [{"name": f"edge{k}", "material": "box", "corners": q}
+                     for k, q in enumerate(_edge_quads(walls, 2.0 * float(r.max()), inset))],
+        "damping": {"local": {"normal": 0.5}},
+        # Settling a collapse takes a few tens of free-fall times over the depth.
+        "run": {"gravity": gravity, "duration": 1.0, "safety_factor": 0.2,
+                "turn_on": {"energy_ratio": 1e-6,
+                            "max_time": max(30.0, 100.0 * math.sqrt(depth / gravity))}},
+    })  # fmt: skip
+    model = build_model(scene)
+    plan = make_plan(scene)
+    dt, _ = time_step(scene, model)
+    s = Stepper(model, plan, dt)
+    s.phase = _phase(scene, model, plan, turn_on=True)
+    _turn_on(scene, s, _domain(scene, model), None, None, 0.0, [])
+    return s.by_gid(s.x), s.by_gid(s.y)
+
+
+#: Area fraction the fluid fill's loose discs are topped up to before settling: a little above
+#: what a settled polydisperse (p = 0.4) fill reaches (0.81-0.83 measured), so the settled
+#: fill overtops the polygon and the surplus is taken off.
+FLUID_TOP_UP_FRACTION = 0.87
+FLUID_POLYDISPERSITY = 0.4
+
+
+def fluid_fill(
+    polygon: Any,
+    radius: float,
+    *,
+    material: dict[str, Any],
+    gravity: float,
+    thickness: float = 1.0,
+    polydispersity: float = FLUID_POLYDISPERSITY,
+    seed: int = 0,
+    clearance: float = 0.0,
+    settle: bool = True,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Fill ``polygon`` with water discs settled under gravity to its top; return (x, y, r).
+
+    ``radius`` (m) is the largest radius; radii are uniform in [radius (1 - p), radius].
+    ``material`` is the body's material (SI schema fields), ``gravity`` in m/s^2 and
+    ``thickness`` in m: the settling uses the scene's contact law, so the fill comes out at
+    rest under the scene's own gravity. The polygon needs a horizontal top edge (the
+    still-water level; several at the same height are fine, e.g. around a caisson). The
+    discs are inside the polygon, their centres at or below its top, at most touching its
+    edges by the overlap their weight presses into them. Output sorted by (y, x).
+    ``settle=False`` returns the loose, topped-up discs before settling (for a cost estimate:
+    about 6 % more discs than the settled fill keeps).
+    """
+    from .model import _stiffness
+    from .scene.schema import Material
+
+    p = float(polydispersity) or FLUID_POLYDISPERSITY
+    poly = orient_ccw(np.asarray(polygon, dtype=float))
+    x, y, r = fill_polygon(poly, radius, "polydisperse", polydispersity=p, seed=seed,
+                           clearance=clearance)  # fmt: skip
+    area = abs(polygon_area(poly))
+    loose = float(np.sum(math.pi * r * r))
+    deficit = FLUID_TOP_UP_FRACTION * area - loose
+    _, level, width = _union_with_top_columns(poly, 1.0)
+    if width <= 0.0:
+        raise ValueError(
+            "packing 'fluid' needs a polygon with a horizontal top edge (the still-water "
+            "level) to top the fill up from; use packing 'random' or 'hex' for this shape"
+        )
+    if deficit > 0.0:
+        # Columns on the top edges, filled with the same lattice and taken from the bottom up
+        # until they hold the deficit (1.5x and two rows of margin for the lattice's gaps).
+        # Their discs are a radius above the level and the polygon's a radius below it, so
+        # none overlap.
+        height = 1.5 * deficit / (loose / area * width) + 4.0 * radius
+        cols = [fill_polygon([[x0, level], [x1, level], [x1, level + height],
+                              [x0, level + height]], radius, "polydisperse",
+                             polydispersity=p, seed=seed + 1 + k,
+                             origin=poly.min(axis=0) + radius)
+                for k, (x0, x1) in enumerate(top_edges(poly, level))]  # fmt: skip
+        ux, uy, ur = (np.concatenate([c[i] for c in cols]) for i in range(3))
+        order = np.argsort(uy, kind="stable")
+        keep = order[: int(np.searchsorted(np.cumsum(math.pi * ur[order] ** 2), deficit)) + 1]
+        x, y, r = (
+            np.concatenate((x, ux[keep])),
+            np.concatenate((y, uy[keep])),
+            np.concatenate((r, ur[keep])),
+        )
+        walls, _, _ = _union_with_top_columns(poly, float((y + r).max()) - level + 2.0 * radius)
+    else:
+        walls = poly
+    if not settle:
+        return x, y, r
+    mat = Material.model_validate(material)
+    kn, _ = _stiffness(mat, thickness)
+    x, y = _settle(x, y, r, walls, material, 10.0 * kn, gravity, thickness, clearance)
+    settled = (y <= level) & points_in_polygon(np.column_stack((x, y)), poly)
+    x, y, r = x[settled], y[settled], r[settled]
+    if r.size == 0:
+        raise ValueError(f"polygon is smaller than one disc of radius {radius:g}")
+    order = np.lexsort((x, y))
+    return (
+        np.ascontiguousarray(x[order]),
+        np.ascontiguousarray(y[order]),
+        np.ascontiguousarray(r[order]),
+    )
 
 
 def _pairs(xy: FloatArray, cutoff: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:

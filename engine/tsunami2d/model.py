@@ -143,8 +143,9 @@ def scene_gravity(scene: Scene) -> float:
     return scene.run.gravity if scene.run.gravity is not None else STANDARD_GRAVITY["SI"]
 
 
-def build_model(scene: Scene) -> Model:
-    """Zones and tables of an SI scene (``scene.units == "SI"``)."""
+def build_model(scene: Scene, *, settle_fills: bool = True) -> Model:
+    """Zones and tables of an SI scene (``scene.units == "SI"``). ``settle_fills=False``
+    leaves 'fluid' fills loose and topped up, unsettled (cheap; for cost estimates)."""
     if scene.units != "SI":
         raise ValueError("build_model needs an SI scene; convert it with tsunami2d.scene.to_si")
     g = scene_gravity(scene)
@@ -155,7 +156,21 @@ def build_model(scene: Scene) -> Model:
             f = body.fill
             if f.radius is None:
                 raise ValueError(f"bodies.{b_idx}.fill.radius is unset: build from to_si(scene)")
-            if f.packing == "random":
+            if f.packing == "fluid":
+                from .fill import fluid_fill
+
+                x, y, r = fluid_fill(
+                    np.asarray(f.polygon, dtype=float),
+                    f.radius,
+                    material=scene.materials[body.material].model_dump(exclude_none=True),
+                    gravity=g,
+                    thickness=scene.thickness,
+                    polydispersity=f.polydispersity,
+                    seed=f.seed,
+                    clearance=f.clearance,
+                    settle=settle_fills,
+                )
+            elif f.packing == "random":
                 from .fill import random_fill
 
                 body_mat = scene.materials[body.material]
@@ -171,7 +186,7 @@ def build_model(scene: Scene) -> Model:
                 x, y, r = fill_polygon(
                     np.asarray(f.polygon, dtype=float),
                     f.radius,
-                    f.packing,
+                    f.packing or "hex",
                     polydispersity=f.polydispersity,
                     seed=f.seed,
                     angle_deg=f.angle,

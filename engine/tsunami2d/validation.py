@@ -47,6 +47,11 @@ def _materials(radius: float, depth: float, sound_ratio: float) -> dict[str, Any
     }
 
 
+def _p(packing: str, polydispersity: float) -> float:
+    """The polydispersity a fill of ``packing`` takes (only the disordered ones take one)."""
+    return polydispersity if packing in ("polydisperse", "fluid") else 0.0
+
+
 def _box(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
     return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
@@ -59,7 +64,7 @@ def hydrostatic_basin(
     *,
     depth: float = 4.0,
     width_over_depth: float = 2.0,
-    packing: str = "polydisperse",
+    packing: str = "fluid",
     polydispersity: float = 0.4,
     sound_ratio: float = 30.0,
     seed: int = 0,
@@ -77,8 +82,7 @@ def hydrostatic_basin(
         "materials": _materials(r, depth, sound_ratio),
         "bodies": [{"name": "water", "material": "water", "role": "water",
                     "fill": {"polygon": _box(0, 0, w, h), "radius": r, "packing": packing,
-                             "polydispersity": polydispersity if packing == "polydisperse"
-                             else 0.0, "seed": seed}}],
+                             "polydispersity": _p(packing, polydispersity), "seed": seed}}],
         "elements": [
             {"name": "bed", "material": "wall", "corners": _box(-1, -0.5, w + 1, 0)},
             {"name": "left", "material": "wall", "corners": _box(-1, 0, 0, h + 2)},
@@ -193,8 +197,7 @@ def _released_block(
                     "hold_during_turn_on": True,
                     "fill": {"polygon": _box(0, 0, length, depth), "radius": radius,
                              "packing": packing,
-                             "polydispersity": polydispersity if packing == "polydisperse"
-                             else 0.0}}],
+                             "polydispersity": _p(packing, polydispersity)}}],
         "elements": [
             {"name": "bed", "material": "wall", "corners": _box(-0.5, -0.2, run_out, 0)},
             {"name": "back", "material": "wall", "corners": _box(-0.2, 0, 0, 2.0 * depth)},
@@ -364,8 +367,7 @@ def celerity_channel(
         "materials": _materials(r, h, sound_ratio),
         "bodies": [{"name": "water", "material": "water", "role": "water",
                     "fill": {"polygon": _box(0.0, 0, L, h), "radius": r, "packing": packing,
-                             "polydispersity": polydispersity if packing == "polydisperse"
-                             else 0.0}}],
+                             "polydispersity": _p(packing, polydispersity)}}],
         "elements": [
             {"name": "bed", "material": "wall", "corners": _box(-2.0, -0.2, L + 1, 0)},
             {"name": "piston", "material": "wall", "corners": _box(-0.2, 0, 0, 2.5 * h)},

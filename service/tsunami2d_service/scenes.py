@@ -91,7 +91,7 @@ def estimate(si: Any, settings: Settings) -> dict[str, Any]:
             f"the scene would have about {rough:,} discs; this service takes at most "
             f"{settings.max_discs:,} (TSUNAMI2D_MAX_DISCS)",
         )
-    model = build_model(si)
+    model = build_model(si, settle_fills=False)  # a 'fluid' fill settles in the worker
     n = model.n_discs
     if n > settings.max_discs:
         raise over_limit(

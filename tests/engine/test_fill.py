@@ -1,11 +1,15 @@
-"""The "random" fill (tsunami2d.fill): jammed without gravity, no overlaps, deterministic."""
+"""Fills made by the engine's dynamics (tsunami2d.fill): "fluid" (settled under gravity to the
+polygon's top edge, the default water fill) and "random" (jammed without gravity)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
-from tsunami2d.fill import MAX_SHRINK, area_fraction, random_fill
+from tsunami2d import parse_scene
+from tsunami2d.accuracy import coating_stiffness
+from tsunami2d.fill import MAX_SHRINK, area_fraction, fluid_fill, random_fill
 from tsunami2d.geometry import distance_to_segments, points_in_polygon
 from tsunami2d.scene.packing import count_estimate
 
@@ -46,3 +50,58 @@ def test_random_fill_is_deterministic_and_seeded() -> None:
     for u, v in zip(a, b, strict=True):
         assert np.array_equal(u, v)
     assert a[0].size != c[0].size or not np.array_equal(a[0], c[0])
+
+
+# A reservoir with a 1:1.33 shore on the right, still water 1.5 m deep.
+RESERVOIR = [[0.0, 0.0], [3.0, 0.0], [5.0, 1.5], [0.0, 1.5]]
+WATER = {"density": 1000.0, "normal_stiffness": coating_stiffness(1000.0, 0.1, 1.5, 30.0, 9.80665)}
+
+
+def fluid(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return fluid_fill(RESERVOIR, 0.1, material=WATER, gravity=9.80665, seed=seed)
+
+
+def test_fluid_fill_settles_to_the_polygons_top_and_stays_inside() -> None:
+    """The settled fill stands at the still-water level everywhere, the shallow shore
+    included: in each 0.5 m slab across the top the highest centre is within 2 r_max below
+    the level (and none above it). It is inside the polygon, pressed into the edges and into
+    each other by its weight only (overlaps < 2 % of r: a 15-disc column under sound ratio 30
+    presses ~0.3 %), at the settled area fraction of polydisperse discs (0.78-0.86), radii in
+    [0.6 r, r]."""
+    x, y, r = fluid()
+    pts = np.column_stack((x, y))
+    assert points_in_polygon(pts, RESERVOIR).all()
+    assert y.max() <= 1.5
+    for x0 in np.arange(0.0, 4.5, 0.5):
+        slab = (x >= x0) & (x < x0 + 0.5)
+        assert slab.any() and y[slab].max() > 1.5 - 0.2
+    below = y < 1.5 - 0.2  # the top edge is the free surface, no wall
+    assert np.all(distance_to_segments(pts[below], RESERVOIR) >= 0.98 * r[below])
+    assert pairs_min_gap(x, y, r) >= -0.02 * 0.1
+    assert 0.78 < area_fraction(RESERVOIR, r) < 0.86
+    assert r.max() <= 0.1 and r.min() >= 0.06
+
+
+def test_fluid_fill_is_deterministic_and_seeded() -> None:
+    a, b, c = fluid(1), fluid(1), fluid(2)
+    for u, v in zip(a, b, strict=True):
+        assert np.array_equal(u, v)
+    assert a[0].size != c[0].size or not np.array_equal(a[0], c[0])
+
+
+def test_fluid_is_the_default_water_fill_and_needs_a_top_edge() -> None:
+    """Water fills default to 'fluid', other bodies to 'hex'; a fluid polygon without a
+    horizontal top edge (here a triangle, apex up) is refused at its packing."""
+    body = {"name": "w", "material": "m", "role": "water",
+            "fill": {"polygon": RESERVOIR, "radius": 0.1}}  # fmt: skip
+    rock = {"name": "r", "material": "m", "role": "rock",
+            "fill": {"polygon": [[6, 0], [7, 0], [7, 1], [6, 1]], "radius": 0.1}}  # fmt: skip
+    scene = {"materials": {"m": WATER}, "bodies": [body, rock], "run": {"duration": 1.0}}
+    s = parse_scene(scene)
+    assert [b.fill.packing for b in s.bodies if b.fill] == ["fluid", "hex"]
+    body["fill"]["polygon"] = [[0, 0], [2, 0], [1, 1.5]]
+    with pytest.raises(ValidationError) as info:
+        parse_scene(scene)
+    errs = info.value.errors()
+    assert [e["loc"] for e in errs] == [("bodies", 0, "fill", "packing")]
+    assert "horizontal top edge" in errs[0]["msg"]

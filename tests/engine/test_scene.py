@@ -24,7 +24,11 @@ BASE: dict[str, Any] = {
             "name": "pool",
             "material": "water",
             "role": "water",
-            "fill": {"polygon": [[0, 0], [1, 0], [1, 1], [0, 1]], "radius": 0.05},
+            "fill": {
+                "polygon": [[0, 0], [1, 0], [1, 1], [0, 1]],
+                "radius": 0.05,
+                "packing": "hex",
+            },
         }
     ],
     "elements": [
@@ -165,6 +169,7 @@ def us_scene() -> dict[str, Any]:
                 "fill": {
                     "polygon": [[0, 0], [100, 0], [100, 20], [0, 20]],
                     "radius": 2.5,
+                    "packing": "hex",
                     "angle": 10.0,
                 },
             },

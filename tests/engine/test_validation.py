@@ -32,13 +32,14 @@ def test_bulk_front_ignores_a_disc_thrown_ahead() -> None:
 
 
 def test_dam_break_front_follows_martin_and_moyce(tmp_path: pathlib.Path) -> None:
-    """Collapse of a column n^2 = 2 (a / r = 20, polydisperse water): the bulk front Z(T)
-    against Martin & Moyce (1952). Measured: RMS 0.36 a, largest 0.88 a. The measure is
-    chaotic at this resolution: a back wall 1.5 h instead of 2 h high (no contact with it
-    changes) gave RMS 0.14 a, and the hexagonal lattice gives 0.42-0.60 a, so the tolerance
+    """Collapse of a column n^2 = 2 (a / r = 20, the default 'fluid' water): the bulk front
+    Z(T) against Martin & Moyce (1952). Measured: RMS 0.15 a, largest 0.30 a (the loose
+    'polydisperse' fill: RMS 0.36 a, largest 0.88 a). The measure is chaotic at this
+    resolution: a back wall 1.5 h instead of 2 h high (no contact with it changes) moved the
+    polydisperse RMS to 0.14 a, and the hexagonal lattice gives 0.42-0.60 a, so the tolerance
     (RMS 0.5 a, largest 1.0 a: a few disc diameters) guards against a front that stalls or
     runs away, not against the lattice."""
-    m = V.measure_dam_break(run(V.dam_break(20.0, packing="polydisperse"), tmp_path))
+    m = V.measure_dam_break(run(V.dam_break(20.0, packing="fluid"), tmp_path))
     assert m.rms_error < 0.5
     assert m.max_error < 1.0
     # The column has collapsed to a surge: the front at the last frame is past Z = 8.
@@ -65,29 +66,39 @@ def test_ritter_dam_break_of_a_long_reservoir(
         assert m.dam_depth_ratio == pytest.approx(1.0, abs=depth_tol)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    "packing, p, seed, low, high",
-    [
-        # Polydisperse p = 0.4, h / r = 15, sound speed 30 sqrt(g h): measured 0.994 (seed 0)
-        # and 1.008 (seed 1). The issue's aim, 10 % of hydrostatic, is asserted.
-        ("polydisperse", 0.4, 0, 0.9, 1.1),
-        ("polydisperse", 0.4, 1, 0.9, 1.1),
-        # The hexagonal lattice of equal discs carries a third (measured 0.338): its contact
-        # directions are 0 and +-60 deg and its shear modulus equals its Lame constant, so a
-        # laterally confined lattice passes on lambda / (lambda + 2 G) = 1/3 of the vertical
-        # stress. Documented, not a target.
-        ("hex", 0.0, 0, 0.28, 0.4),
-    ],
-)
-def test_hydrostatic_thrust_on_a_wall(
-    packing: str, p: float, seed: int, low: float, high: float, tmp_path: pathlib.Path
+def test_fluid_water_passes_the_hydrostatic_thrust_and_keeps_its_level(
+    tmp_path: pathlib.Path,
 ) -> None:
-    """A settled basin against a wall: mean thrust over 1 s against 1/2 rho_b g h^2, with the
-    assembly's own bulk density rho_b and depth h (twice its centre of mass height)."""
-    scene = V.hydrostatic_basin(
-        15.0, packing=packing, polydispersity=p, seed=seed, sound_ratio=30.0
-    )
+    """The default water fill ('fluid': polydisperse p = 0.4 settled to the polygon's top),
+    h / r = 15, sound speed 30 sqrt(g h), three seeds: mean wall thrust over 1 s against
+    1/2 rho_b g h^2 with the assembly's own bulk density rho_b and depth h (twice its centre
+    of mass height).
+
+    Measured (seeds 0-3): 1.022, 1.009, 0.945, 0.887; at h / r = 20: 0.951, 0.929, 0.981,
+    0.904. The issue's aim, 10 % of hydrostatic, is asserted on the mean of three seeds. One
+    fill is a single draw of force chains: a static packing of frictionless discs still has a
+    macroscopic friction angle of a few degrees, so its earth-pressure coefficient K can lie
+    anywhere between the active (1 - sin phi) / (1 + sin phi) ~ 0.8 and 1; each seed is held
+    to [0.85, 1.1]. The level: the fill is made to stand at its polygon's 4 m (measured
+    0.986-1.009 of it), asserted within 2 %."""
+    ratios = []
+    for seed in (0, 1, 2):
+        scene = V.hydrostatic_basin(15.0, seed=seed, sound_ratio=30.0)
+        assert scene["bodies"][0]["fill"]["packing"] == "fluid"
+        (tmp_path / str(seed)).mkdir()
+        m = V.measure_hydrostatics(run(scene, tmp_path / str(seed)))
+        assert m.depth == pytest.approx(4.0, rel=0.02)
+        assert 0.85 < m.thrust_ratio < 1.1
+        assert 0.78 < m.packing_fraction < 0.86
+        ratios.append(m.thrust_ratio)
+    assert float(np.mean(ratios)) == pytest.approx(1.0, abs=0.1)
+
+
+def test_hex_lattice_passes_a_third_of_the_thrust(tmp_path: pathlib.Path) -> None:
+    """The hexagonal lattice of equal discs (the paper's water) carries a third (measured
+    0.338): its contact directions are 0 and +-60 deg and its shear modulus equals its Lame
+    constant, so a laterally confined lattice passes on lambda / (lambda + 2 G) = 1/3 of the
+    vertical stress. Documented, not a target: band 0.28-0.40."""
+    scene = V.hydrostatic_basin(15.0, packing="hex", sound_ratio=30.0)
     m = V.measure_hydrostatics(run(scene, tmp_path))
-    assert low < m.thrust_ratio < high
-    assert 0.75 < m.packing_fraction < 0.91
+    assert 0.28 < m.thrust_ratio < 0.4

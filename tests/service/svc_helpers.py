@@ -39,7 +39,11 @@ BOX: dict[str, Any] = {
             "name": "water",
             "material": "water",
             "role": "water",
-            "fill": {"polygon": [[0, 0], [0.15, 0], [0.15, 0.1], [0, 0.1]], "radius": 0.01},
+            "fill": {
+                "polygon": [[0, 0], [0.15, 0], [0.15, 0.1], [0, 0.1]],
+                "radius": 0.01,
+                "packing": "hex",
+            },
         }
     ],
     "elements": [

@@ -110,14 +110,18 @@ class Fill(_Model):
         description="Disc radius (the largest, for polydisperse fills). A water fill may "
         "leave it out when run.accuracy is set: the preset picks it from the fill's depth.",
     )
-    packing: Literal["square", "hex", "polydisperse", "random"] = Field(
-        "hex",
-        description="'random': a dense disordered fill jammed without gravity, free of stress "
-        "(water that passes the hydrostatic thrust; docs/accuracy.md).",
+    packing: Literal["square", "hex", "polydisperse", "random", "fluid"] | None = Field(
+        None,
+        description="Default: 'fluid' for water, 'hex' for other bodies. 'fluid': radii in "
+        "[0.6 r, r], settled under gravity to the polygon's top edge (the still-water level), "
+        "the disc water that passes the hydrostatic thrust (docs/accuracy.md). 'hex': the "
+        "paper's lattice of equal discs (passes a third of it). 'random': jammed without "
+        "gravity. 'polydisperse': loose on the hex sites (settles about 30 %).",
     )
     polydispersity: Annotated[float, Field(ge=0, lt=0.9)] = Field(
         0.0,
-        description="Radii uniform in [r(1-p), r]; default 0.2 for 'polydisperse' and 'random'.",
+        description="Radii uniform in [r(1-p), r]; 0 gives the packing's default: 0.4 for "
+        "'fluid', 0.2 for 'polydisperse' and 'random'.",
     )
     angle: Annotated[float, Dim("angle")] = Field(0.0, description="Lattice rotation, degrees.")
     origin: Annotated[Point | None, Dim("length")] = None
@@ -150,6 +154,8 @@ class DiscBody(_Model):
     def _fill_or_discs(self) -> DiscBody:
         if (self.fill is None) == (self.discs is None):
             raise ValueError("give exactly one of fill (a polygon and radius) or discs")
+        if self.fill is not None and self.fill.packing is None:
+            self.fill.packing = "fluid" if self.role == "water" else "hex"
         if self.discs is not None:
             if not self.discs:
                 raise ValueError("discs is empty")

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from ..geometry import convex_polygons_overlap
+from ..geometry import convex_polygons_overlap, orient_ccw, top_edges
 from .schema import Scene
 
 
@@ -63,6 +63,13 @@ def check_scene(scene: Scene) -> Scene:
                 err.add(("bodies", i, "fill", "radius"),
                         "give the disc radius, or set run.accuracy to 'draft', 'standard' or "
                         "'fine' to let the preset choose it", None)  # fmt: skip
+        if b.fill is not None and b.fill.packing == "fluid":
+            poly = orient_ccw(np.asarray(b.fill.polygon, dtype=float))
+            if not top_edges(poly, float(poly[:, 1].max())):
+                err.add(("bodies", i, "fill", "packing"),
+                        "a 'fluid' fill settles to its polygon's top edge (the still-water "
+                        "level) and this polygon has no horizontal top edge: give it one, or "
+                        "use packing 'random' or 'hex'", "fluid")  # fmt: skip
     for mat_name, mat in scene.materials.items():
         if mat.normal_stiffness is None and mat.bulk_modulus is None:
             users = [b for b in scene.bodies if b.material == mat_name]

@@ -226,7 +226,11 @@ _WARM_SCENE: dict[str, Any] = {
             "name": "water",
             "material": "water",
             "role": "water",
-            "fill": {"polygon": [[0, 0], [0.1, 0], [0.1, 0.06], [0, 0.06]], "radius": 0.01},
+            "fill": {
+                "polygon": [[0, 0], [0.1, 0], [0.1, 0.06], [0, 0.06]],
+                "radius": 0.01,
+                "packing": "hex",
+            },
         },
         {
             "name": "block",
