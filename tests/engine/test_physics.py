@@ -408,11 +408,7 @@ def test_dam_break_conserves_energy(tmp_path: Any) -> None:
                 "name": "block",
                 "material": "water",
                 "role": "water",
-                "fill": {
-                    "polygon": [[0, 0], [0.2, 0], [0.2, 0.2], [0, 0.2]],
-                    "radius": 0.01,
-                    "packing": "hex",
-                },
+                "fill": {"polygon": [[0, 0], [0.2, 0], [0.2, 0.2], [0, 0.2]], "radius": 0.01},
             }
         ],
         "elements": [
