@@ -25,23 +25,29 @@ DOCS = ROOT / "docs"
 
 # One point: (case, builder kwargs). The error measure of each case is named in ERRORS.
 SWEEP: list[tuple[str, dict[str, Any]]] = [
-    *[("dam_break", {"width_over_radius": n, "packing": "polydisperse"}) for n in (10, 20, 40)],
-    ("dam_break", {"width_over_radius": 20, "packing": "polydisperse", "safety_factor": 0.4}),
-    ("dam_break", {"width_over_radius": 20, "packing": "polydisperse", "sound_ratio": 10}),
-    ("dam_break", {"width_over_radius": 20, "packing": "polydisperse", "sound_ratio": 40}),
+    *[("dam_break", {"width_over_radius": n, "packing": "fluid"}) for n in (10, 20, 40)],
+    ("dam_break", {"width_over_radius": 20, "packing": "fluid", "safety_factor": 0.4}),
+    ("dam_break", {"width_over_radius": 20, "packing": "fluid", "sound_ratio": 10}),
+    ("dam_break", {"width_over_radius": 20, "packing": "fluid", "sound_ratio": 40}),
+    ("dam_break", {"width_over_radius": 20, "packing": "polydisperse"}),
     ("dam_break", {"width_over_radius": 20, "packing": "hex"}),
-    *[("ritter", {"depth_over_radius": n, "packing": "polydisperse"}) for n in (5, 10, 20, 40)],
-    ("ritter", {"depth_over_radius": 10, "packing": "polydisperse", "safety_factor": 0.4}),
-    ("ritter", {"depth_over_radius": 10, "packing": "polydisperse", "sound_ratio": 40}),
+    *[("ritter", {"depth_over_radius": n, "packing": "fluid"}) for n in (5, 10, 20, 40)],
+    ("ritter", {"depth_over_radius": 10, "packing": "fluid", "safety_factor": 0.4}),
+    ("ritter", {"depth_over_radius": 10, "packing": "fluid", "sound_ratio": 40}),
+    ("ritter", {"depth_over_radius": 10, "packing": "polydisperse"}),
+    ("ritter", {"depth_over_radius": 10, "packing": "hex"}),
     *[
         ("hydrostatics", {"depth_over_radius": n, "sound_ratio": 30.0, "seed": s})
-        for n in (10, 15, 25)
+        for n in (10, 15, 20, 40)
         for s in (0, 1)
     ],
+    ("hydrostatics", {"depth_over_radius": 15, "sound_ratio": 20.0}),
     ("hydrostatics", {"depth_over_radius": 15, "sound_ratio": 60.0}),
+    ("hydrostatics", {"depth_over_radius": 15, "packing": "polydisperse", "sound_ratio": 30.0}),
     ("hydrostatics", {"depth_over_radius": 15, "packing": "hex", "sound_ratio": 30.0}),
     ("seed", {"radius_scale": 1.0}),
     ("seed", {"radius_scale": 0.5}),
+    ("seed", {"radius_scale": 1.0, "packing": "fluid"}),
 ]
 
 ERRORS = {
@@ -62,6 +68,8 @@ if case == "seed":
     k = kw["radius_scale"]
     for b in scene["bodies"]:
         b["fill"]["radius"] *= k
+        if b["role"] == "water" and "packing" in kw:
+            b["fill"]["packing"] = kw["packing"]
     scene["outputs"].pop("frames", None)
 else:
     build = {"dam_break": V.dam_break, "ritter": V.ritter_reservoir,
@@ -161,7 +169,7 @@ def write_report(rows: list[dict[str, Any]]) -> None:
             base = [
                 r for r in sel
                 if "failed" not in r and set(r["params"]) <= {key, "packing", "sound_ratio", "seed"}
-                and r["params"].get("packing", "polydisperse") == "polydisperse"
+                and r["params"].get("packing", "fluid") == "fluid"
                 and r["params"].get("sound_ratio") in (None, 30.0)
             ]  # fmt: skip
             slope = order_of_convergence(base, key)
