@@ -47,7 +47,6 @@ SWEEP: list[tuple[str, dict[str, Any]]] = [
     ("hydrostatics", {"depth_over_radius": 15, "packing": "hex", "sound_ratio": 30.0}),
     ("seed", {"radius_scale": 1.0}),
     ("seed", {"radius_scale": 0.5}),
-    ("seed", {"radius_scale": 1.0, "packing": "fluid"}),
 ]
 
 ERRORS = {
@@ -68,8 +67,6 @@ if case == "seed":
     k = kw["radius_scale"]
     for b in scene["bodies"]:
         b["fill"]["radius"] *= k
-        if b["role"] == "water" and "packing" in kw:
-            b["fill"]["packing"] = kw["packing"]
     scene["outputs"].pop("frames", None)
 else:
     build = {"dam_break": V.dam_break, "ritter": V.ritter_reservoir,
