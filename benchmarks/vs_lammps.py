@@ -187,34 +187,16 @@ def make_stepper(bed: Bed, frictional: bool, walls: bool = True, settle: bool = 
         gravity=GRAVITY,
         thickness=1.0,
     )
-    s = Stepper(model, _plan(frictional, walls), DT, skin=SKIN)  # type: ignore[arg-type]
+    # The settle damps with ratios of critical (zeta 0.1); the compared runs use LAMMPS's rates.
+    plan = _plan(frictional, walls)
+    s = Stepper(model, plan, DT, skin=SKIN, mass_dashpot=not settle)  # type: ignore[arg-type]
     s.phase = Phase(0.0, 0.0, s.t.zn, s.t.zs, True)
     return s
 
 
 def advance(s: Stepper, nsteps: int, stop_before_drift: bool = False) -> None:
-    """Stepper.advance with the LAMMPS dashpot (``mass_dashpot=True`` of the step loop): the
-    same compiled loop and the same list rebuilds, one extra argument."""
-    from tsunami2d import integrate
-
-    p = s.phase
-    remaining = nsteps
-    while remaining > 0:
-        done, s.drift_pending, stale = integrate.run_steps(
-            remaining, stop_before_drift, s.drift_pending, s.skin, s.nchunks,
-            s.x, s.y, s.th, s.vx, s.vy, s.om, s.r, s.inv_m, s.inv_i, s.mat, s.free, s.kax,
-            s.kay, s.pairs.row_start, s.pairs.pair_j, s.pairs.trow_start, s.pairs.tpair,
-            s.hist, s.pfx, s.pfy, s.pft, s.fx, s.fy, s.tq, s.diss, s.work, s.cand.start,
-            s.cand.elem, s.corners, s.ecen, s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy,
-            s.eqx, s.eqy, s.laws(), s.model.thickness, s.dt, s.model.gravity, p.alpha_global,
-            p.alpha_local, s.frictional, s.frictional_e, s.rotate, p.damped, s.track,
-            s.store_element_forces, s.corners.shape[0] > 0, s.vxp, s.vyp, s.omp, s.x_ref,
-            s.y_ref, s.disp2, s._kinematics(), True,
-        )  # fmt: skip
-        s.step += done
-        remaining -= done
-        if stale:
-            s._rebuild()
+    """Stepper.advance; the stepper was built with the LAMMPS dashpot (``mass_dashpot``)."""
+    s.advance(nsteps, stop_before_drift)
 
 
 def start(s: Stepper) -> None:

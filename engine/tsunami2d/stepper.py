@@ -63,8 +63,19 @@ class Stepper:
         "tq",
     )
 
-    def __init__(self, model: Model, plan: Plan, dt: float, skin: float | None = None) -> None:
+    def __init__(
+        self,
+        model: Model,
+        plan: Plan,
+        dt: float,
+        skin: float | None = None,
+        mass_dashpot: bool = False,
+    ) -> None:
+        """``dt`` in s; ``skin`` (m) of the Verlet lists, default from the radii.
+        ``mass_dashpot`` reads the dashpot tables as rates gamma (1/s), c = m_eff gamma, the
+        LAMMPS gran/hooke/history convention (default: fractions of critical damping)."""
         self.model = model
+        self.mass_dashpot = bool(mass_dashpot)
         self.plan = plan
         self.dt = float(dt)
         n = model.n_discs
@@ -294,6 +305,7 @@ class Stepper:
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.corners.shape[0] > 0, self.vxp, self.vyp,
                 self.omp, self.x_ref, self.y_ref, self.disp2, self._kinematics(),
+                self.mass_dashpot,
             )  # fmt: skip
             self.step += done
             remaining -= done
