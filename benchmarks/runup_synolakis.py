@@ -4,7 +4,7 @@ Runs :func:`tsunami2d.validation_runup.solitary_beach` for the laboratory points
 resolvable (at least one disc diameter, 2 r) at each resolution, plus variants of the fill and
 the contact damping at H / d = 0.3, one after another in this process (single-threaded), and
 prints a table: H / d target and measured, R / d measured, Synolakis' law and his laboratory
-figure, the error against the laboratory, wall time and discs. About 8.5 minutes on the
+figure, the error against the laboratory, wall time and discs. About 9.5 minutes on the
 2-core project machine.
 
     OMP_WAIT_POLICY=PASSIVE NUMBA_NUM_THREADS=1 python benchmarks/runup_synolakis.py [--quick]
@@ -29,6 +29,7 @@ VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("polydisperse, contact damping 0.5", {"contact_damping": 0.5}),
     ("hex", {"packing": "hex"}),
     ("random p = 0.4", {"packing": "random", "polydispersity": 0.4}),
+    ("fluid p = 0.4", {"packing": "fluid"}),
 ]
 
 

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .results import Result
-from .validation import G, _box, _materials
+from .validation import G, _box, _materials, _p
 
 #: cot beta of Synolakis' laboratory beach.
 COT_BETA = 19.85
@@ -116,12 +116,15 @@ def solitary_beach(
     d / r = ``depth_over_radius``.
 
     The water is filled to d / (1 - ``settling``) (default: 0.3 for a polydisperse fill, which
-    settles about 30 % during turn-on, docs/accuracy.md; 0 otherwise). The flat stretch
-    reaches from the piston to the toe of the beach: the piston's stroke plus
+    settles about 30 % during turn-on, docs/accuracy.md; 0 otherwise: the 'fluid' fill is
+    settled to its polygon's top edge when it is made, 'random' settles a few per cent).
+    The flat stretch reaches from the piston to the toe of the beach: the piston's stroke plus
     ``flat_length`` d (default 1.5 arccosh(sqrt(20)) / (k d), one and a half times the
     distance from the crest to where eta = H / 20, Synolakis' starting distance). The beach
     rises to ``beach_top`` d above still water. Gauges at the middle of the flat stretch (past
-    the stroke) and at the toe; the run-up recorder on the beach."""
+    the stroke) and at the toe; the run-up recorder on the beach. The contact damping is 0.05
+    of critical, not the 0.5 of the other cases: at 0.5 the gauge saw less than half the wave
+    (H / d 0.077 against 0.172 at d / r = 10, target 0.3; benchmarks/runup_synolakis.py)."""
     d = depth
     r = d / depth_over_radius
     H = wave_height * d
@@ -158,8 +161,7 @@ def solitary_beach(
                    "ymax": 6.0 * d, "on_exit": "remove"},
         "bodies": [{"name": "water", "material": "water", "role": "water",
                     "fill": {"polygon": water, "radius": r, "packing": packing,
-                             "polydispersity": polydispersity if packing == "polydisperse"
-                             else 0.0, "seed": seed}}],
+                             "polydispersity": _p(packing, polydispersity), "seed": seed}}],
         "elements": [
             {"name": "bed", "material": "wall", "corners": _box(-1.0 * d, -0.2 * d, x_toe, 0)},
             {"name": "piston", "material": "wall",
