@@ -51,8 +51,10 @@ def test_lab_runup_interpolates_synolakis_points() -> None:
 
 def test_settled_depth_is_the_target(coarse: V.Runup) -> None:
     """The builder fills to d / 0.7 so that the polydisperse fill, which settles about 30 %,
-    stands at d: measured 1.014 d (d / r = 10.2). Tolerance 5 % (the settling of this fill
-    was 1.8-4.3 % uncertain in the basin, docs/accuracy.md)."""
+    stands at d: measured 1.014 d here (d / r = 10.2), 0.97-1.02 d over the six polydisperse
+    runs of benchmarks/runup_synolakis.py (its d / r column). Tolerance 5 %: the 30 %
+    allowance is the basin's figure (docs/accuracy.md); the compaction varies by a few per
+    cent with the flume."""
     assert coarse.depth == pytest.approx(1.0, abs=0.05)
     assert coarse.depth_over_radius == pytest.approx(10.0, abs=0.6)
 
