@@ -28,6 +28,8 @@ engine's thread-independent force sums). Lengths in the polygon's unit (SI in th
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -131,9 +133,12 @@ def _settle(
     gravity: float,
     thickness: float,
     inset: float,
+    progress: Callable[[Any], None] | None = None,
+    wall0: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Gravity turn-on (the scene's own, tsunami2d.run) of the discs inside the polygon
-    ``walls`` (edges moved ``inset`` in); returns the settled centres."""
+    ``walls`` (edges moved ``inset`` in); returns the settled centres. ``progress`` gets
+    the turn-on's reports as phase "fill" (the first 5 % of an analysis)."""
     from .model import build_model
     from .physics_plan import make_plan
     from .run import _domain, _phase, _turn_on, time_step
@@ -160,7 +165,8 @@ def _settle(
     dt, _ = time_step(scene, model)
     s = Stepper(model, plan, dt)
     s.phase = _phase(scene, model, plan, turn_on=True)
-    _turn_on(scene, s, _domain(scene, model), None, None, 0.0, [])
+    t0 = time.perf_counter() if wall0 is None else wall0
+    _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill", share=0.05)
     return s.by_gid(s.x), s.by_gid(s.y)
 
 
@@ -182,6 +188,8 @@ def fluid_fill(
     seed: int = 0,
     clearance: float = 0.0,
     settle: bool = True,
+    progress: Callable[[Any], None] | None = None,
+    wall0: float | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Fill ``polygon`` with water discs settled under gravity to its top; return (x, y, r).
 
@@ -193,7 +201,8 @@ def fluid_fill(
     discs are inside the polygon, their centres at or below its top, at most touching its
     edges by the overlap their weight presses into them. Output sorted by (y, x).
     ``settle=False`` returns the loose, topped-up discs before settling (for a cost estimate:
-    about 6 % more discs than the settled fill keeps).
+    about 6 % more discs than the settled fill keeps). ``progress`` receives the settling's
+    :class:`tsunami2d.run.Progress` (phase "fill"), with wall times from ``wall0``.
     """
     from .model import _stiffness
     from .scene.schema import Material
@@ -237,7 +246,9 @@ def fluid_fill(
         return x, y, r
     mat = Material.model_validate(material)
     kn, _ = _stiffness(mat, thickness)
-    x, y = _settle(x, y, r, walls, material, 10.0 * kn, gravity, thickness, clearance)
+    x, y = _settle(
+        x, y, r, walls, material, 10.0 * kn, gravity, thickness, clearance, progress, wall0
+    )
     settled = (y <= level) & points_in_polygon(np.column_stack((x, y)), poly)
     x, y, r = x[settled], y[settled], r[settled]
     if r.size == 0:

@@ -10,7 +10,9 @@ of the two unless a pair override says otherwise.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -143,9 +145,17 @@ def scene_gravity(scene: Scene) -> float:
     return scene.run.gravity if scene.run.gravity is not None else STANDARD_GRAVITY["SI"]
 
 
-def build_model(scene: Scene, *, settle_fills: bool = True) -> Model:
+def build_model(
+    scene: Scene,
+    *,
+    settle_fills: bool = True,
+    progress: Callable[[Any], None] | None = None,
+    wall0: float | None = None,
+) -> Model:
     """Zones and tables of an SI scene (``scene.units == "SI"``). ``settle_fills=False``
-    leaves 'fluid' fills loose and topped up, unsettled (cheap; for cost estimates)."""
+    leaves 'fluid' fills loose and topped up, unsettled (cheap; for cost estimates).
+    ``progress`` receives :class:`tsunami2d.run.Progress` with phase "fill" while a fluid
+    fill settles (``wall0``: the perf_counter origin of its wall times)."""
     if scene.units != "SI":
         raise ValueError("build_model needs an SI scene; convert it with tsunami2d.scene.to_si")
     g = scene_gravity(scene)
@@ -169,6 +179,8 @@ def build_model(scene: Scene, *, settle_fills: bool = True) -> Model:
                     seed=f.seed,
                     clearance=f.clearance,
                     settle=settle_fills,
+                    progress=progress,
+                    wall0=wall0,
                 )
             elif f.packing == "random":
                 from .fill import random_fill

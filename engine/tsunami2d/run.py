@@ -45,7 +45,7 @@ TURN_ON_CHUNK = 50
 class Progress:
     """What a progress callback receives."""
 
-    phase: str  # "turn-on" or "dynamic"
+    phase: str  # "fill" (a fluid fill settling), "turn-on" or "dynamic"
     time: float  # simulated time of the phase, s
     end_time: float  # s
     steps: int
@@ -298,7 +298,7 @@ def simulate(
     user_scene = parse_scene(scene)  # type: ignore[arg-type]
     si = to_si(user_scene)
     plan = make_plan(si)
-    model = build_model(si)
+    model = build_model(si, progress=progress, wall0=wall0)
     dt, dtc = time_step(si, model)
     rc = si.run
     s = Stepper(model, plan, dt)
@@ -393,8 +393,11 @@ def _turn_on(
     should_stop: Callable[[], bool] | None,
     wall0: float,
     warnings: list[str],
+    phase: str = "turn-on",
+    share: float = 0.1,
 ) -> tuple[int, float, bool]:
-    """Gravity turn-on; returns (steps, simulated time, stopped by should_stop)."""
+    """Gravity turn-on; returns (steps, simulated time, stopped by should_stop). Progress is
+    reported as ``phase``, as the first ``share`` of the whole analysis."""
     to = si.run.turn_on
     free = s.free.astype(bool)
     if not free.any():
@@ -431,8 +434,8 @@ def _turn_on(
                 settled = math.log(ratio0 / ratio) / math.log(ratio0 / to.energy_ratio)
             fraction = max(fraction, min(1.0, max(t / to.max_time, settled)))
             progress(
-                Progress("turn-on", t, to.max_time, steps, time.perf_counter() - wall0,
-                         0.1 * fraction)
+                Progress(phase, t, to.max_time, steps, time.perf_counter() - wall0,
+                         share * fraction)
             )  # fmt: skip
         if should_stop is not None and should_stop():
             return steps, t, True

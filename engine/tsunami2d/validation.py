@@ -154,7 +154,7 @@ def dam_break(
     width: float = 1.0,
     height_ratio: float = 2.0,
     packing: str = "hex",
-    polydispersity: float = 0.2,
+    polydispersity: float = 0.0,
     sound_ratio: float = 20.0,
     safety_factor: float = 0.2,
     t_end: float = 6.5,
@@ -162,7 +162,8 @@ def dam_break(
 ) -> dict[str, Any]:
     """A column ``width`` (a, m) wide and ``height_ratio`` a high (n^2 = 2) held at the back
     wall and released at t = 0 onto a dry frictionless bed; frames every ``frame_dt`` in the
-    dimensionless time T = t sqrt(2 g / a) up to ``t_end``."""
+    dimensionless time T = t sqrt(2 g / a) up to ``t_end``. ``polydispersity`` 0 takes the
+    packing's own (0.4 for 'fluid', 0.2 for 'polydisperse')."""
     a = width
     h = height_ratio * a
     scale = math.sqrt(a / (2.0 * G))  # s per unit of T
@@ -267,7 +268,7 @@ def ritter_reservoir(
     depth: float = 1.0,
     length_over_depth: float = 8.0,
     packing: str = "hex",
-    polydispersity: float = 0.2,
+    polydispersity: float = 0.0,
     sound_ratio: float = 20.0,
     safety_factor: float = 0.2,
     t_end: float = 3.0,
@@ -275,7 +276,8 @@ def ritter_reservoir(
     """A long reservoir ``depth`` (h0, m) deep and ``length_over_depth`` h0 long, released at
     t = 0 (the dam at x = L vanishes); frames every 0.1 in t sqrt(g / h0) up to ``t_end``,
     well before the back wall's reflection returns to the dam (t sqrt(g/h0) = 2 L / h0 at
-    the earliest)."""
+    the earliest). ``polydispersity`` 0 takes the packing's own (0.4 'fluid', 0.2
+    'polydisperse')."""
     h0 = depth
     L = length_over_depth * h0
     scale = math.sqrt(h0 / G)

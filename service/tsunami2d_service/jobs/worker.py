@@ -12,7 +12,8 @@ that reports through Dask worker events and reads a Dask ``Event`` as the cancel
 * Cancellation: the engine's ``should_stop`` reads the job's row (at most every
   ``cancel_poll_interval`` s); once the row is no longer ``running`` with this attempt (the
   job was dismissed, or restarted elsewhere) the run stops. The engine polls ``should_stop``
-  only in its dynamic phase, so during the gravity turn-on the progress callback raises
+  only in its dynamic phase, so while a fluid fill settles and during the gravity turn-on
+  the progress callback raises
   :class:`Stopped` instead, which the engine turns into a closed, incomplete result.
 * A worker whose parent (the service) died stops too, so an orphan never computes for nobody.
 """
@@ -114,6 +115,11 @@ class _Monitor:
         eta = (1.0 - p.fraction) / rate if rate > 0 else math.inf
         eta_text = _duration(eta) if math.isfinite(eta) else "being estimated"
         prefix = f"attempt {self.task.attempt}: " if self.task.attempt > 1 else ""
+        if p.phase == "fill":
+            return (
+                f"{prefix}settling the water fill to its level: t = {p.time:.3g} s of at most "
+                f"{p.end_time:g} s simulated, step {p.steps}"
+            )
         if p.phase == "turn-on":
             return (
                 f"{prefix}turn-on (gravity to equilibrium): t = {p.time:.3g} s of at most "
@@ -131,8 +137,8 @@ class _Monitor:
             self.last_write = now
             if not self.channel.report(100.0 * p.fraction, msg):
                 self.stop = True
-        if p.phase == "turn-on" and (self.stop or self._orphaned()):
-            raise Stopped("dismissed during turn-on")
+        if p.phase in ("fill", "turn-on") and (self.stop or self._orphaned()):
+            raise Stopped(f"dismissed during {p.phase}")
 
     def should_stop(self) -> bool:
         if self.stop or self._orphaned():
