@@ -155,9 +155,10 @@ def _settle(
         "elements": [{"name": f"edge{k}", "material": "box", "corners": q}
                      for k, q in enumerate(_edge_quads(walls, 2.0 * float(r.max()), inset))],
         "damping": {"local": {"normal": 0.5}},
-        # Settling a collapse takes a few tens of free-fall times over the depth.
+        # Settling a collapse takes a few tens of free-fall times over the depth. The overlap
+        # limit is the scene's own turn-on's business (soft water presses deeper than 5 %).
         "run": {"gravity": gravity, "duration": 1.0, "safety_factor": 0.2,
-                "turn_on": {"energy_ratio": 1e-6,
+                "turn_on": {"energy_ratio": 1e-5, "max_overlap": 0.5,
                             "max_time": max(30.0, 100.0 * math.sqrt(depth / gravity))}},
     })  # fmt: skip
     model = build_model(scene)
