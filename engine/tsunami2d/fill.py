@@ -158,7 +158,7 @@ def _settle(
         # Settling a collapse takes a few tens of free-fall times over the depth. The overlap
         # limit is the scene's own turn-on's business (soft water presses deeper than 5 %).
         "run": {"gravity": gravity, "duration": 1.0, "safety_factor": 0.2,
-                "turn_on": {"energy_ratio": 1e-5, "max_overlap": 0.5,
+                "turn_on": {"energy_ratio": 1e-6, "max_overlap": 0.5,
                             "max_time": max(30.0, 100.0 * math.sqrt(depth / gravity))}},
     })  # fmt: skip
     model = build_model(scene)
@@ -167,7 +167,11 @@ def _settle(
     s = Stepper(model, plan, dt)
     s.phase = _phase(scene, model, plan, turn_on=True)
     t0 = time.perf_counter() if wall0 is None else wall0
-    _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill", share=0.05)
+    # The fill starts at rest, so KE/PE is tiny until it has fallen: not settled before two
+    # free-fall times over its height.
+    fall = 2.0 * math.sqrt(2.0 * float(np.ptp(y) + 2.0 * r.max()) / gravity)
+    _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill", share=0.05,
+             min_steps=int(math.ceil(fall / dt)))  # fmt: skip
     return s.by_gid(s.x), s.by_gid(s.y)
 
 

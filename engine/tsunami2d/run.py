@@ -395,9 +395,11 @@ def _turn_on(
     warnings: list[str],
     phase: str = "turn-on",
     share: float = 0.1,
+    min_steps: int = 0,
 ) -> tuple[int, float, bool]:
     """Gravity turn-on; returns (steps, simulated time, stopped by should_stop). Progress is
-    reported as ``phase``, as the first ``share`` of the whole analysis."""
+    reported as ``phase``, as the first ``share`` of the whole analysis. It does not finish
+    before ``min_steps`` (a loose fill starts at rest: its KE/PE is small before it falls)."""
     to = si.run.turn_on
     free = s.free.astype(bool)
     if not free.any():
@@ -439,7 +441,8 @@ def _turn_on(
             )  # fmt: skip
         if should_stop is not None and should_stop():
             return steps, t, True
-        if ratio < to.energy_ratio and overlap <= to.max_overlap and steps >= 2 * TURN_ON_CHUNK:
+        settled = ratio < to.energy_ratio and overlap <= to.max_overlap
+        if settled and steps >= max(2 * TURN_ON_CHUNK, min_steps):
             return steps, t, False
     if overlap > to.max_overlap:
         raise TurnOnFailed(

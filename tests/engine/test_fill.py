@@ -57,18 +57,22 @@ RESERVOIR = [[0.0, 0.0], [3.0, 0.0], [5.0, 1.5], [0.0, 1.5]]
 WATER = {"density": 1000.0, "normal_stiffness": coating_stiffness(1000.0, 0.1, 1.5, 30.0, 9.80665)}
 
 
-def fluid(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return fluid_fill(RESERVOIR, 0.1, material=WATER, gravity=9.80665, seed=seed)
+def fluid(seed: int = 0, stiffer: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    water = dict(WATER, normal_stiffness=stiffer * WATER["normal_stiffness"])
+    return fluid_fill(RESERVOIR, 0.1, material=water, gravity=9.80665, seed=seed)
 
 
-def test_fluid_fill_settles_to_the_polygons_top_and_stays_inside() -> None:
+# 16x stiffer: a step 4x shorter, so a fill at rest that is judged settled by its KE/PE
+# before it has fallen (as a 1e-5 criterion did without the free-fall minimum) fails here.
+@pytest.mark.parametrize("stiffer", [1.0, 16.0])
+def test_fluid_fill_settles_to_the_polygons_top_and_stays_inside(stiffer: float) -> None:
     """The settled fill stands at the still-water level everywhere, the shallow shore
     included: in each 0.5 m slab across the top the highest centre is within 2 r_max below
     the level (and none above it). It is inside the polygon, pressed into the edges and into
     each other by its weight only (overlaps < 2 % of r: a 15-disc column under sound ratio 30
     presses ~0.3 %), at the settled area fraction of polydisperse discs (0.78-0.86), radii in
     [0.6 r, r]."""
-    x, y, r = fluid()
+    x, y, r = fluid(stiffer=stiffer)
     pts = np.column_stack((x, y))
     assert points_in_polygon(pts, RESERVOIR).all()
     assert y.max() <= 1.5
