@@ -45,9 +45,9 @@ PRESETS: dict[str, Preset] = {
         0.2,
         20.0,
         {
-            "hydrostatics": "wall thrust 27-28 % low (h / r = 10, sound ratio 30, 2 seeds)",
-            "ritter": "contour-speed + dam-depth error 0.33 (h0 / r = 10)",
-            "dam_break": "front RMS worse than 1.2 a (measured at a / r = 10; 5 not run)",
+            "hydrostatics": "wall thrust 14-15 % low (fluid water, h / r = 10, 2 seeds)",
+            "ritter": "contour-speed + dam-depth error 0.51 (h0 / r = 10)",
+            "dam_break": "front RMS worse than 1.1 a (measured at a / r = 10; 5 not run)",
         },
     ),
     "standard": Preset(
@@ -56,9 +56,9 @@ PRESETS: dict[str, Preset] = {
         0.2,
         20.0,
         {
-            "hydrostatics": "wall thrust within 3 % (h / r = 15 and 25, sound ratio 30)",
-            "ritter": "contour-speed + dam-depth error 0.14 (h0 / r = 20)",
-            "dam_break": "front RMS 1.2 a (a / r = 10)",
+            "hydrostatics": "wall thrust 2-10 % low (fluid water, h / r = 20, 4 seeds)",
+            "ritter": "contour-speed + dam-depth error 0.42 (h0 / r = 20)",
+            "dam_break": "front RMS 1.1 a (a / r = 10)",
         },
     ),
     "fine": Preset(
@@ -67,10 +67,10 @@ PRESETS: dict[str, Preset] = {
         0.2,
         20.0,
         {
-            "hydrostatics": "wall thrust within 3 % (measured up to h / r = 25)",
-            "ritter": "contour-speed + dam-depth error 0.52 (h0 / r = 40: the contour runs "
-            "30 % fast)",
-            "dam_break": "front RMS 0.27-0.36 a (a / r = 20)",
+            "hydrostatics": "wall thrust within 3 % (fluid water, h / r = 40, 2 seeds)",
+            "ritter": "contour-speed + dam-depth error 0.50 (h0 / r = 40: the contour runs "
+            "32 % fast)",
+            "dam_break": "front RMS 0.15 a (a / r = 20)",
         },
     ),
 }
