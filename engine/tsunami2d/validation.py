@@ -343,17 +343,18 @@ def celerity_channel(
     *,
     depth: float = 1.0,
     length_over_depth: float = 40.0,
-    packing: str = "polydisperse",
+    packing: str = "fluid",
     polydispersity: float = 0.4,
     sound_ratio: float = 20.0,
-    push: float = 0.05,
+    push: float = 0.5,
     push_time: float = 10.0,
     safety_factor: float = 0.2,
     gauges: tuple[float, float] = (10.0, 30.0),
 ) -> dict[str, Any]:
     """A flat channel filled ``depth`` (m) deep, ``length_over_depth`` long, with a piston at
     x = 0 that pushes ``push`` h forward smoothly (cosine ramp) over ``push_time`` in units of
-    sqrt(h / g): a long, small wave (length ~ push_time h). Gauges at x / h = ``gauges``."""
+    sqrt(h / g): a long wave (length ~ push_time h) about push / push_time h high, 0.05 h by
+    default (a smaller one is below a disc at h / r = 10). Gauges at x / h = ``gauges``."""
     h = depth
     L = length_over_depth * h
     r = h / depth_over_radius
@@ -393,6 +394,14 @@ class Celerity:
     speed_ratio: float  # (x2 - x1) / (t2 - t1) / sqrt(g h)
     depth: float  # m, the settled depth (twice the water's centre of mass height)
     amplitude: float  # m, the wave's height at the first gauge
+    reference_ratio: float  # the simple wave's speed of that point / sqrt(g h)
+
+
+def simple_wave_speed(elevation_over_depth: float) -> float:
+    """Speed (over sqrt(g h)) at which a point of elevation eta travels in a long wave moving
+    into still water of depth h: 3 sqrt(g (h + eta)) - 2 sqrt(g h), the shallow-water simple
+    wave (Stoker, Water Waves, 1957, section 10.3); 1 for a small wave."""
+    return 3.0 * math.sqrt(1.0 + elevation_over_depth) - 2.0
 
 
 def measure_celerity(res: Result) -> Celerity:
@@ -412,7 +421,7 @@ def measure_celerity(res: Result) -> Celerity:
     for k in range(2):
         above = np.flatnonzero(el[:, k] >= 0.5 * amp)
         if above.size == 0:
-            return Celerity(math.nan, h, amp)
+            return Celerity(math.nan, h, amp, simple_wave_speed(0.5 * amp / h))
         i = int(above[0])
         if i == 0:
             times.append(float(t[0]))
@@ -421,4 +430,4 @@ def measure_celerity(res: Result) -> Celerity:
         times.append(float(t[i - 1] + (t[i] - t[i - 1]) * (0.5 * amp - e0) / (e1 - e0)))
     x = np.asarray(res.gauges.x)
     c = float(x[1] - x[0]) / (times[1] - times[0])
-    return Celerity(c / math.sqrt(G * h), h, amp)
+    return Celerity(c / math.sqrt(G * h), h, amp, simple_wave_speed(0.5 * amp / h))
