@@ -104,23 +104,18 @@ def _relax(
     return s.by_gid(s.x), s.by_gid(s.y)
 
 
-def _union_with_top_columns(poly: FloatArray, height: float) -> tuple[FloatArray, float, float]:
-    """The CCW polygon with a column ``height`` high raised on each of its top edges (edges
-    along its highest y: the still-water level); returns (polygon, level, top width)."""
+def _union_with_top_columns(poly: FloatArray, height: float) -> FloatArray:
+    """The CCW polygon with a column ``height`` high raised on each of its top edges (the
+    still-water level): each top edge, which runs right to left, becomes up, across, down."""
     level = float(poly[:, 1].max())
-    tol = 1e-9 * float(np.ptp(poly, axis=0).max())
+    tops = {k: (x0, x1) for k, x0, x1 in top_edges(poly, level)}
     out: list[list[float]] = []
-    width = 0.0
-    n = poly.shape[0]
-    for k in range(n):
-        a, b = poly[k], poly[(k + 1) % n]
-        out.append(a.tolist())
-        if abs(a[1] - level) <= tol and abs(b[1] - level) <= tol and b[0] < a[0]:
-            # CCW: a top edge runs right to left; go up, across and down instead.
-            out.append([a[0], level + height])
-            out.append([b[0], level + height])
-            width += float(a[0] - b[0])
-    return np.asarray(out), level, width
+    for k in range(poly.shape[0]):
+        out.append(poly[k].tolist())
+        if k in tops:
+            x0, x1 = tops[k]
+            out += [[x1, level + height], [x0, level + height]]
+    return np.asarray(out)
 
 
 def _settle(
@@ -219,11 +214,15 @@ def fluid_fill(
     area = abs(polygon_area(poly))
     loose = float(np.sum(math.pi * r * r))
     deficit = FLUID_TOP_UP_FRACTION * area - loose
-    _, level, width = _union_with_top_columns(poly, 1.0)
-    if width <= 0.0:
+    level = float(poly[:, 1].max())
+    # Columns only on top edges wide enough for a disc (a sliver beside a caisson is not).
+    tops = [(x0, x1) for _, x0, x1 in top_edges(poly, level) if x1 - x0 > 2.2 * radius]
+    width = sum(x1 - x0 for x0, x1 in tops)
+    if not tops:
         raise ValueError(
             "packing 'fluid' needs a polygon with a horizontal top edge (the still-water "
-            "level) to top the fill up from; use packing 'random' or 'hex' for this shape"
+            "level) at least a disc wide to top the fill up from; use packing 'random' or "
+            "'hex' for this shape"
         )
     if deficit > 0.0:
         # Columns on the top edges, filled with the same lattice and taken from the bottom up
@@ -235,7 +234,7 @@ def fluid_fill(
                               [x0, level + height]], radius, "polydisperse",
                              polydispersity=p, seed=seed + 1 + k,
                              origin=poly.min(axis=0) + radius)
-                for k, (x0, x1) in enumerate(top_edges(poly, level))]  # fmt: skip
+                for k, (x0, x1) in enumerate(tops)]  # fmt: skip
         ux, uy, ur = (np.concatenate([c[i] for c in cols]) for i in range(3))
         order = np.argsort(uy, kind="stable")
         keep = order[: int(np.searchsorted(np.cumsum(math.pi * ur[order] ** 2), deficit)) + 1]
@@ -244,7 +243,7 @@ def fluid_fill(
             np.concatenate((y, uy[keep])),
             np.concatenate((r, ur[keep])),
         )
-        walls, _, _ = _union_with_top_columns(poly, float((y + r).max()) - level + 2.0 * radius)
+        walls = _union_with_top_columns(poly, float((y + r).max()) - level + 2.0 * radius)
     else:
         walls = poly
     if not settle:

@@ -205,14 +205,15 @@ def convex_polygons_overlap(a: ArrayLike, b: ArrayLike, tol: float = 0.0) -> boo
     return bool(depth.min() > tol)
 
 
-def top_edges(poly: FloatArray, level: float) -> list[tuple[float, float]]:
-    """(x_left, x_right) of each edge of the CCW polygon ``poly`` lying on y = ``level``
-    (a top edge of a water polygon is its still-water level; lengths in the polygon's unit)."""
+def top_edges(poly: FloatArray, level: float) -> list[tuple[int, float, float]]:
+    """(k, x_left, x_right) of each edge k (from corner k to k + 1) of the CCW polygon
+    ``poly`` lying on y = ``level`` (a top edge of a water polygon is its still-water level;
+    lengths in the polygon's unit). In a CCW polygon a top edge runs right to left."""
     tol = 1e-9 * float(np.ptp(poly, axis=0).max())
     n = poly.shape[0]
     out = []
     for k in range(n):
         a, b = poly[k], poly[(k + 1) % n]
         if abs(a[1] - level) <= tol and abs(b[1] - level) <= tol and b[0] < a[0]:
-            out.append((float(b[0]), float(a[0])))
+            out.append((k, float(b[0]), float(a[0])))
     return out

@@ -109,3 +109,16 @@ def test_fluid_is_the_default_water_fill_and_needs_a_top_edge() -> None:
     errs = info.value.errors()
     assert [e["loc"] for e in errs] == [("bodies", 0, "fill", "packing")]
     assert "horizontal top edge" in errs[0]["msg"]
+
+
+def test_fluid_fill_beside_a_caisson_tops_up_only_where_a_disc_fits() -> None:
+    """Water around a caisson standing in it (the polygon wraps the caisson): the top edge is
+    cut in two, one part too narrow for a disc. The fill still stands at the level on the
+    wide side, and nothing is put in the sliver."""
+    pool = [[0, 0], [4, 0], [4, 1.5], [3.9, 1.5], [3.9, 0.5], [3.0, 0.5], [3.0, 1.5], [0, 1.5]]
+    x, y, r = fluid_fill(pool, 0.1, material=WATER, gravity=9.80665)
+    assert points_in_polygon(np.column_stack((x, y)), pool).all()
+    assert not np.any(x > 3.0 + 0.05) or np.all(y[x > 3.0] < 0.5 + 0.1)
+    for x0 in np.arange(0.0, 3.0, 0.5):
+        slab = (x >= x0) & (x < x0 + 0.5)
+        assert y[slab].max() > 1.5 - 0.2
