@@ -234,3 +234,28 @@ async def test_a_worker_that_dies_fails_its_job(tmp_path: pathlib.Path) -> None:
         doc = await wait_status(c, job["jobID"], ("failed",))
         assert "worker stopped unexpectedly" in doc["message"]
         assert doc["exception"]["title"] == "Worker failed"
+
+
+class _Dismissed:
+    """A channel whose job was dismissed: every report answers 'stop'."""
+
+    def report(self, progress: float, message: str) -> bool:
+        self.message = message
+        return False
+
+    def running(self) -> bool:
+        return False
+
+
+def test_a_job_dismissed_while_its_fluid_fill_settles_stops_there(tmp_path: pathlib.Path) -> None:
+    """The fill's settling reports progress as phase 'fill' (before the model exists, so the
+    engine polls no cancel flag yet): a dismissed job stops at the first report, with a
+    message that says what it was doing."""
+    from tsunami2d.run import Progress
+    from tsunami2d_service.jobs.worker import Stopped, Task, _Monitor
+
+    task = Task("j", 1, "{}", str(tmp_path), str(tmp_path / "db"), progress_interval=0.0)
+    monitor = _Monitor(task, _Dismissed())
+    with pytest.raises(Stopped, match="during fill"):
+        monitor.progress(Progress("fill", 0.1, 30.0, 100, 0.2, 0.001))
+    assert "settling the water fill" in monitor.channel.message
