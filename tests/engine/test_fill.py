@@ -95,7 +95,7 @@ def test_fluid_fill_is_deterministic_and_seeded() -> None:
 
 def test_fluid_is_the_default_water_fill_and_needs_a_top_edge() -> None:
     """Water fills default to 'fluid', other bodies to 'hex'; a fluid polygon without a
-    horizontal top edge (here a triangle, apex up) is refused at its packing."""
+    horizontal top edge at least a disc wide is refused at its packing."""
     body = {"name": "w", "material": "m", "role": "water",
             "fill": {"polygon": RESERVOIR, "radius": 0.1}}  # fmt: skip
     rock = {"name": "r", "material": "m", "role": "rock",
@@ -103,12 +103,17 @@ def test_fluid_is_the_default_water_fill_and_needs_a_top_edge() -> None:
     scene = {"materials": {"m": WATER}, "bodies": [body, rock], "run": {"duration": 1.0}}
     s = parse_scene(scene)
     assert [b.fill.packing for b in s.bodies if b.fill] == ["fluid", "hex"]
-    body["fill"]["polygon"] = [[0, 0], [2, 0], [1, 1.5]]
-    with pytest.raises(ValidationError) as info:
-        parse_scene(scene)
-    errs = info.value.errors()
-    assert [e["loc"] for e in errs] == [("bodies", 0, "fill", "packing")]
-    assert "horizontal top edge" in errs[0]["msg"]
+    # A triangle, apex up; a notch whose top edges are both narrower than a disc.
+    for poly in (
+        [[0, 0], [2, 0], [1, 1.5]],
+        [[0, 0], [2, 0], [2, 1], [1.9, 1], [1.9, 0.5], [0.1, 0.5], [0.1, 1], [0, 1]],
+    ):
+        body["fill"]["polygon"] = poly
+        with pytest.raises(ValidationError) as info:
+            parse_scene(scene)
+        errs = info.value.errors()
+        assert [e["loc"] for e in errs] == [("bodies", 0, "fill", "packing")]
+        assert "horizontal top edge" in errs[0]["msg"]
 
 
 def test_fluid_fill_beside_a_caisson_tops_up_only_where_a_disc_fits() -> None:

@@ -65,11 +65,14 @@ def check_scene(scene: Scene) -> Scene:
                         "'fine' to let the preset choose it", None)  # fmt: skip
         if b.fill is not None and b.fill.packing == "fluid":
             poly = orient_ccw(np.asarray(b.fill.polygon, dtype=float))
-            if not top_edges(poly, float(poly[:, 1].max())):
+            # As tsunami2d.fill.fluid_fill: it tops up on top edges wider than 2.2 radii.
+            widths = [x1 - x0 for _, x0, x1 in top_edges(poly, float(poly[:, 1].max()))]
+            wide = 2.2 * b.fill.radius if b.fill.radius is not None else 0.0
+            if not any(w > wide for w in widths):
                 err.add(("bodies", i, "fill", "packing"),
                         "a 'fluid' fill settles to its polygon's top edge (the still-water "
-                        "level) and this polygon has no horizontal top edge: give it one, or "
-                        "use packing 'random' or 'hex'", "fluid")  # fmt: skip
+                        "level) and this polygon has no horizontal top edge at least a disc "
+                        "wide: give it one, or use packing 'random' or 'hex'", "fluid")  # fmt: skip
     for mat_name, mat in scene.materials.items():
         if mat.normal_stiffness is None and mat.bulk_modulus is None:
             users = [b for b in scene.bodies if b.material == mat_name]
