@@ -85,15 +85,16 @@ def measure(n: int, friction: float, threads: int, steps: int) -> dict:
     t0 = time.perf_counter()
     s.advance(steps)
     wall = time.perf_counter() - t0
-    contacts = float(np.count_nonzero(s.pfx) + np.count_nonzero(s.pft)) / 1.0
-    in_contact = np.count_nonzero(np.hypot(s.pfx, s.pfy))
+    i = np.repeat(np.arange(s.n), np.diff(s.pairs.row_start))
+    j = s.pairs.pair_j
+    gap2 = (s.x[j] - s.x[i]) ** 2 + (s.y[j] - s.y[i]) ** 2 - (s.r[i] + s.r[j]) ** 2
+    in_contact = int(np.count_nonzero(gap2 < 0.0))
     return {
         "n": model.n_discs,
         "pss": model.n_discs * steps / wall,
         "wall": wall,
         "ns": 1e9 * wall / (model.n_discs * steps),
         "contacts_per_disc": 2.0 * in_contact / model.n_discs,
-        "_c": contacts,
     }
 
 

@@ -265,16 +265,17 @@ def bytes_per_particle_step(s: Stepper) -> float:
     f8 = 8
     fric = s.frictional
     b = 0.0
-    # disc_pairs: x, y, vx, vy, r, inv_m, mat (+ om) read; fx, fy, tq written; row_start read;
-    # per pair: pair_j read, pfx, pfy, pft written, hist read + written when frictional.
-    b += n * (6 * f8 + 4 + (f8 if fric else 0) + 3 * f8 + 8)
-    b += npair * (4 + 3 * f8 + (2 * f8 if fric else 0))
-    # disc_elements: estart per disc; per candidate eelem, ehist (r/w when frictional), efx..
-    b += n * 8 + ncand * (4 + (2 * f8 if fric else 0) + 4 * f8 * s.store_element_forces)
-    # gather_kick_drift: trow_start, fx, fy, tq (r/w), free, inv_m, x, y, vx, vy (r/w),
-    # x_ref, y_ref read; (om, th, inv_i, r when rotating); per pair: tpair, pfx, pfy (+ pft).
-    b += n * (8 + 2 * 3 * f8 + 1 + f8 + 2 * 4 * f8 + 2 * f8 + (5 * f8 if fric else 0))
-    b += npair * (8 + 2 * f8 + (f8 if fric else 0))
+    # The fused pass (integrate.scan_step), per disc: x, y, vx, vy read and written; r, inv_m,
+    # x_ref, y_ref, mat, row_start, estart, free read; fx, fy, tq written; the disc's row of
+    # tsum read and cleared (the partners' scatter into it assumed to hit cache); rotating:
+    # om, th read and written, inv_i read.
+    b += n * (2 * 4 * f8 + 4 * f8 + 4 + 8 + 8 + 1 + 3 * f8 + 2 * 3 * f8)
+    b += n * ((2 * 2 * f8 + f8) if fric else 0)
+    # Per listed pair: pair_j read; hist read and written when frictional.
+    b += npair * (4 + (2 * f8 if fric else 0))
+    # Per element candidate: eelem read, its row of ecf written by element_contacts and read
+    # by the scan, ehist read and written when frictional, efx..eqy written when stored.
+    b += ncand * (4 + 2 * 6 * f8 + (2 * f8 if fric else 0) + 4 * f8 * s.store_element_forces)
     return b / n
 
 

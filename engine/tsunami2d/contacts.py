@@ -18,12 +18,15 @@ normal force as a compressive magnitude fn >= 0, the same law):
   opposite; torques ri fs on i and rj fs on j.
 - Disc-element: n points from the element to the disc. Force on the disc fn n + fs t, torque
   -r fs; the element takes the opposite force at the contact point q.
-Material pair tables are (nm, nm) arrays indexed by the zones' material ids, passed together as
-``laws`` = (kn, ks, mu = tan phi, cohesion, zeta_n, zeta_s, envelope count, envelope sigma,
-envelope tau); the plan decides whether the frictional (shear) branch and the dashpots run.
+Material pair tables are (nm, nm) arrays indexed by the zones' material ids, packed for the
+kernels by :func:`pack_laws` into ``laws`` = (law (nm, nm, 6): kn, ks, mu = tan phi, cohesion,
+zeta_n, zeta_s; envelope count, envelope sigma, envelope tau); the plan decides whether the
+frictional (shear) branch and the dashpots run. The laws are written once, per pair
+(:func:`pair_contact`) and per disc-element contact (:func:`element_contacts`); the step's
+fused pass and the one-evaluation kernels here use them.
 Energy books (with ``track``): slip is booked here, with the trapezoid rule, and so is the
 energy of a shear spring dropped as its contact opens; the dashpots' power is booked by the
-gather with the step's mean velocity, from the dashpot forces stored here (``dash``).
+kick with the step's mean velocity, from the dashpot forces returned here (``dash``).
 """
 
 from __future__ import annotations
@@ -95,169 +98,145 @@ def unloaded(s, ks):
     return 0.5 * s * s / ks if ks > 0.0 else 0.0
 
 
-@nb.njit(parallel=True, **_JIT)
-def pair_forces(
-    x,
-    y,
-    vx,
-    vy,
-    om,
-    r,
-    inv_m,
-    mat,
-    row_start,
-    pair_j,
-    laws,
-    thickness,
-    dt,
-    frictional,
-    damped,
-    track,
-    hist,
-    pfx,
-    pfy,
-    pft,
-    fx,
-    fy,
-    tq,
-    diss,
-    dash,
-    pdx,
-    pdy,
-    pdt,
-    dfx,
-    dfy,
-    dtq,
-    mass_dashpot=False,
-):
-    """Forces of every listed disc pair. Writes the pair force on the first disc (pfx, pfy) and
-    the shear scalar (pft) for the gather, and starts each row owner's force sum (fx, fy, tq).
+# Columns of the packed law table law[mi, mj, :] (see pack_laws): the constants of one
+# material pair sit side by side, so a contact reads one short contiguous row.
+KN, KS, MU, COH, ZN, ZS = 0, 1, 2, 3, 4, 5
 
-    With ``dash`` (dashpots on and the energy budget tracked) it does the same for the dashpot
-    part of the force (pdx, pdy, pdt per pair; dfx, dfy, dtq per row owner), whose power the
-    gather books with the step's mean velocity (:func:`tsunami2d.integrate.gather_kick_drift`).
-    The dashpot part is the spring force minus the force applied: cn vn and cs vt, or, when the
-    normal force is clipped at zero, kn overlap (the dashpot then cancels the spring, and takes
-    the energy the spring gives up). Without ``dash`` those arrays may be empty."""
-    kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
+
+def pack_laws(
+    kn: np.ndarray,
+    ks: np.ndarray,
+    mu: np.ndarray,
+    coh: np.ndarray,
+    zn: np.ndarray,
+    zs: np.ndarray,
+    env_n: np.ndarray,
+    env_sig: np.ndarray,
+    env_tau: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """The kernels' ``laws`` from (nm, nm) material-pair tables: (law, env_n, env_sig,
+    env_tau), law (nm, nm, 6) holding kn N/m, ks N/m, mu = tan phi, cohesion Pa, zeta_n,
+    zeta_s (or the rates gamma 1/s with ``mass_dashpot``) in columns KN..ZS."""
+    law = np.stack([kn, ks, mu, coh, zn, zs], axis=-1).astype(np.float64)
+    return (
+        np.ascontiguousarray(law),
+        np.ascontiguousarray(env_n, dtype=np.int64),
+        np.ascontiguousarray(env_sig, dtype=np.float64),
+        np.ascontiguousarray(env_tau, dtype=np.float64),
+    )
+
+
+@nb.njit(inline="always", **_JIT)
+def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                 thickness, dt, frictional, damped, track, dash, mass_dashpot,
+                 hist):  # fmt: skip
+    """The law of listed pair k = (i, j), i its row owner (``law``, ``env_*``: the parts of
+    :func:`pack_laws`, passed apart: an array taken out of a tuple inside a loop is reference
+    counted each time). Updates the shear spring hist[k] and returns
+
+        (touching, fx, fy, fs, lost, dfx, dfy, dfs):
+
+    the force on i (N), the shear scalar fs (N; torques ri fs on i and rj fs on j), the
+    energy dissipated by slip or by a shear spring dropped as the contact opens (J, booked
+    only with ``track``), and, with ``dash``, the dashpot part of the force on i: +fdn n +
+    fds t, the spring force minus the force applied (cn vn and cs vt, or kn overlap when the
+    normal force is clipped at zero: the dashpot then cancels the spring and takes the energy
+    it gives up)."""
+    ri = r[i]
+    mi = mat[i]
+    dx = x[j] - x[i]
+    dy = y[j] - y[i]
+    rj = r[j]
+    rsum = ri + rj
+    d2 = dx * dx + dy * dy
+    if d2 >= rsum * rsum:
+        lost = 0.0
+        if frictional:
+            if track and hist[k] != 0.0:
+                lost = unloaded(hist[k], law[mi, mat[j], KS])
+            hist[k] = 0.0  # contact lost: the shear spring is unloaded
+        return False, 0.0, 0.0, 0.0, lost, 0.0, 0.0, 0.0
+    d = math.sqrt(d2)
+    nx = dx / d
+    ny = dy / d
+    overlap = rsum - d
+    mj = mat[j]
+    kn = law[mi, mj, KN]
+    rvx = vx[j] - vx[i]
+    rvy = vy[j] - vy[i]
+    vn = rvx * nx + rvy * ny
+    fn = kn * overlap
+    meff = 0.0
+    if damped:
+        meff = 1.0 / (inv_m[i] + inv_m[j])
+        if mass_dashpot:
+            cn = law[mi, mj, ZN] * meff
+        else:
+            cn = 2.0 * law[mi, mj, ZN] * math.sqrt(meff * kn)
+        fn -= cn * vn
+    if fn < 0.0:
+        fn = 0.0
+    fs = 0.0
+    fds = 0.0
+    lost = 0.0
+    if frictional:
+        # The relative slip along t is the same seen from either disc (t and the relative
+        # velocity both flip with the owner), so hist[k] does not depend on who owns the row.
+        vt = -rvx * ny + rvy * nx - (ri * om[i] + rj * om[j])
+        ks = law[mi, mj, KS]
+        cs = 0.0
+        if damped:
+            if mass_dashpot:
+                cs = law[mi, mj, ZS] * meff
+            else:
+                cs = 2.0 * law[mi, mj, ZS] * math.sqrt(meff * ks)
+        fmax = shear_strength(fn, min(ri, rj), thickness, law[mi, mj, MU], law[mi, mj, COH],
+                              env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj])  # fmt: skip
+        s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
+        hist[k] = s_new
+        fds = fs - s_new
+    dxk = 0.0
+    dyk = 0.0
+    if dash:
+        fdn = kn * overlap - fn
+        dxk = fdn * nx - fds * ny
+        dyk = fdn * ny + fds * nx
+    return True, -fn * nx - fs * ny, -fn * ny + fs * nx, fs, lost, dxk, dyk, fds
+
+
+@nb.njit(parallel=True, **_JIT)
+def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickness, dt,
+               frictional, damped, track, hist, pfx, pfy, pft, fx, fy, tq, diss,
+               mass_dashpot=False):  # fmt: skip
+    """One evaluation of every listed pair's law (:func:`pair_contact`): the force on the row
+    owner (pfx, pfy, N) and the shear scalar (pft) per pair, each owner's row sums (fx, fy,
+    tq), and, with ``track``, the energy slip dissipates added to ``diss`` (J). The step loop
+    evaluates the same law inside its fused pass (:func:`tsunami2d.integrate.scan_step`)."""
+    law, env_n, env_sig, env_tau = laws
     n = x.size
     for i in nb.prange(n):
         fxi = 0.0
         fyi = 0.0
         tqi = 0.0
         di = 0.0
-        dxi = 0.0
-        dyi = 0.0
-        dti = 0.0
-        xi = x[i]
-        yi = y[i]
         ri = r[i]
-        mi = mat[i]
         for k in range(row_start[i], row_start[i + 1]):
-            j = pair_j[k]
-            dx = x[j] - xi
-            dy = y[j] - yi
-            rsum = ri + r[j]
-            d2 = dx * dx + dy * dy
-            if d2 >= rsum * rsum:
-                pfx[k] = 0.0
-                pfy[k] = 0.0
-                pft[k] = 0.0
-                if track and frictional and hist[k] != 0.0:
-                    di += unloaded(hist[k], ks_t[mi, mat[j]])
-                hist[k] = 0.0  # contact lost: the shear spring is unloaded
-                if dash:
-                    pdx[k] = 0.0
-                    pdy[k] = 0.0
-                    pdt[k] = 0.0
-                continue
-            d = math.sqrt(d2)
-            nx = dx / d
-            ny = dy / d
-            overlap = rsum - d
-            mj = mat[j]
-            kn = kn_t[mi, mj]
-            rvx = vx[j] - vx[i]
-            rvy = vy[j] - vy[i]
-            vn = rvx * nx + rvy * ny
-            fn = kn * overlap
-            cn = 0.0
-            if damped:
-                meff = 1.0 / (inv_m[i] + inv_m[j])
-                if mass_dashpot:
-                    cn = zn_t[mi, mj] * meff
-                else:
-                    cn = 2.0 * zn_t[mi, mj] * math.sqrt(meff * kn)
-                fn -= cn * vn
-            if fn < 0.0:
-                fn = 0.0
-            fs = 0.0
-            fds = 0.0
-            if frictional:
-                w = ri * om[i] + r[j] * om[j]
-                vt = -rvx * ny + rvy * nx - w
-                ks = ks_t[mi, mj]
-                cs = 0.0
-                if damped:
-                    if mass_dashpot:
-                        cs = zs_t[mi, mj] * meff
-                    else:
-                        cs = 2.0 * zs_t[mi, mj] * math.sqrt(meff * ks)
-                fmax = shear_strength(
-                    fn,
-                    min(ri, r[j]),
-                    thickness,
-                    mu_t[mi, mj],
-                    coh_t[mi, mj],
-                    env_n[mi, mj],
-                    env_sig[mi, mj],
-                    env_tau[mi, mj],
-                )
-                s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
-                hist[k] = s_new
-                fds = fs - s_new
-                if track:
-                    di += lost
-            if dash:
-                # Dashpot part of the force on i: +fdn n + fds t.
-                fdn = kn * overlap - fn
-                dxk = fdn * nx - fds * ny
-                dyk = fdn * ny + fds * nx
-                pdx[k] = dxk
-                pdy[k] = dyk
-                pdt[k] = fds
-                dxi += dxk
-                dyi += dyk
-                dti += ri * fds
-            fxk = -fn * nx - fs * ny
-            fyk = -fn * ny + fs * nx
+            touch, fxk, fyk, fs, lost, _dx, _dy, _ds = pair_contact(
+                k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                thickness, dt, frictional, damped, track, False, mass_dashpot, hist,
+            )  # fmt: skip
             pfx[k] = fxk
             pfy[k] = fyk
             pft[k] = fs
             fxi += fxk
             fyi += fyk
             tqi += ri * fs
+            di += lost
         fx[i] = fxi
         fy[i] = fyi
         tq[i] = tqi
         if track:
             diss[i] += di
-        if dash:
-            dfx[i] = dxi
-            dfy[i] = dyi
-            dtq[i] = dti
-
-
-@nb.njit(**_JIT)
-def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickness, dt,
-               frictional, damped, track, hist, pfx, pfy, pft, fx, fy, tq, diss,
-               mass_dashpot=False):  # fmt: skip
-    """:func:`pair_forces` without the dashpots' books (``dash`` off): the forces of one
-    evaluation. With ``track`` only slip is booked; the step loop books the dashpots."""
-    e = np.zeros(0)
-    pair_forces(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickness, dt,
-                frictional, damped, track, hist, pfx, pfy, pft, fx, fy, tq, diss, False, e, e,
-                e, e, e, e, mass_dashpot)  # fmt: skip
 
 
 @nb.njit(inline="always", **_JIT)
@@ -310,75 +289,44 @@ def closest_on_quad(px, py, c):
     return 0.0, bnx, bny, qx, qy
 
 
+# Columns of a disc-element contact's row in ``ecf`` (element_contacts): the force on the disc
+# (fx, fy N, torque N m) and its dashpot part (booked with ``dash``).
+ELEMENT_COLUMNS = 6
+
+
 @nb.njit(parallel=True, **_JIT)
-def element_forces(
-    x,
-    y,
-    vx,
-    vy,
-    om,
-    r,
-    inv_m,
-    mat,
-    estart,
-    eelem,
-    corners,
-    ecen,
-    evel,
-    eom,
-    emat,
-    laws,
-    thickness,
-    dt,
-    frictional,
-    damped,
-    track,
-    store,
-    ehist,
-    efx,
-    efy,
-    eqx,
-    eqy,
-    fx,
-    fy,
-    tq,
-    diss,
-    work,
-    dash,
-    dfx,
-    dfy,
-    dtq,
-    mass_dashpot=False,
-):
-    """Add disc-element contact forces to each disc's sum. With ``store``, keep each contact's
-    force on the disc and its point for wall-force recorders. ``work`` accumulates the work
-    moving elements do on the disc (J) when ``track``. With ``dash``, the dashpot part of the
-    force on the disc (defined as in :func:`disc_pairs`) is added to (dfx, dfy, dtq) for the
-    gather, which books its power with the disc's mean velocity; the element's share, at the
-    element's velocity at t_n (as its work is booked), is booked here."""
-    kn_t, ks_t, mu_t, coh_t, zn_t, zs_t, env_n, env_sig, env_tau = laws
-    n = x.size
-    for i in nb.prange(n):
-        k0 = estart[i]
-        k1 = estart[i + 1]
-        if k0 == k1:
-            continue
+def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel,
+                     eom, emat, laws, thickness, dt, frictional, damped, track, store, dash,
+                     mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf):  # fmt: skip
+    """The element contacts of the discs ``edisc`` (those with candidates): ecf[k] = (fx, fy,
+    tq, dfx, dfy, dtq) of candidate k, the force on the disc (N, N m) and, with ``dash``, its
+    dashpot part (defined as in :func:`pair_contact`); zero when not touching. The step adds
+    them to each disc's sum in candidate order. With ``store``, keeps each contact's force on
+    the disc and its point for wall-force recorders. With ``track``, adds to ``work[i]`` the
+    work moving elements do on the disc (J) and to ``diss[i]`` the slip, the dropped springs
+    and the element's share of the dashpots' power (at the element's velocity at t_n, as its
+    work is booked); the disc's share is booked by the kick with its mean velocity."""
+    law, env_n, env_sig, env_tau = laws
+    for m in nb.prange(edisc.size):
+        i = edisc[m]
         ri = r[i]
         mi = mat[i]
-        for k in range(k0, k1):
+        for k in range(estart[i], estart[i + 1]):
+            for col in range(ELEMENT_COLUMNS):
+                ecf[k, col] = 0.0
             e = eelem[k]
             dist, nx, ny, qx, qy = closest_on_quad(x[i], y[i], corners[e])
             overlap = ri - dist
             if overlap <= 0.0:
                 if track and frictional and ehist[k] != 0.0:
-                    diss[i] += unloaded(ehist[k], ks_t[mi, emat[e]])
+                    diss[i] += unloaded(ehist[k], law[mi, emat[e], KS])
                 ehist[k] = 0.0
                 if store:
                     efx[k] = 0.0
                     efy[k] = 0.0
                 continue
             me = emat[e]
-            kn = kn_t[mi, me]
+            kn = law[mi, me, KN]
             # Element velocity at the contact point (rigid motion about its centre).
             wvx = evel[e, 0] - eom[e] * (qy - ecen[e, 1])
             wvy = evel[e, 1] + eom[e] * (qx - ecen[e, 0])
@@ -386,13 +334,13 @@ def element_forces(
             rvy = vy[i] - wvy
             vn = rvx * nx + rvy * ny
             fn = kn * overlap
-            cn = 0.0
+            meff = 0.0
             if damped:
                 meff = 1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0
                 if mass_dashpot:
-                    cn = zn_t[mi, me] * meff
+                    cn = law[mi, me, ZN] * meff
                 else:
-                    cn = 2.0 * zn_t[mi, me] * math.sqrt(meff * kn)
+                    cn = 2.0 * law[mi, me, ZN] * math.sqrt(meff * kn)
                 fn -= cn * vn
             if fn < 0.0:
                 fn = 0.0
@@ -401,23 +349,15 @@ def element_forces(
             if frictional:
                 # Tangential slip of the disc's contact point relative to the element.
                 vt = -rvx * ny + rvy * nx - ri * om[i]
-                ks = ks_t[mi, me]
+                ks = law[mi, me, KS]
                 cs = 0.0
                 if damped:
                     if mass_dashpot:
-                        cs = zs_t[mi, me] * meff
+                        cs = law[mi, me, ZS] * meff
                     else:
-                        cs = 2.0 * zs_t[mi, me] * math.sqrt(meff * ks)
-                fmax = shear_strength(
-                    fn,
-                    ri,
-                    thickness,
-                    mu_t[mi, me],
-                    coh_t[mi, me],
-                    env_n[mi, me],
-                    env_sig[mi, me],
-                    env_tau[mi, me],
-                )
+                        cs = 2.0 * law[mi, me, ZS] * math.sqrt(meff * ks)
+                fmax = shear_strength(fn, ri, thickness, law[mi, me, MU], law[mi, me, COH],
+                                      env_n[mi, me], env_sig[mi, me], env_tau[mi, me])  # fmt: skip
                 s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
                 ehist[k] = s_new
                 # The spring resists the disc's slip: force on the disc is -fs along t.
@@ -430,16 +370,16 @@ def element_forces(
                 fdn = kn * overlap - fn
                 dxk = -fdn * nx - fds * ny
                 dyk = -fdn * ny + fds * nx
-                dfx[i] += dxk
-                dfy[i] += dyk
-                dtq[i] -= ri * fds
+                ecf[k, 3] = dxk
+                ecf[k, 4] = dyk
+                ecf[k, 5] = -ri * fds
                 # The element takes the opposite force at q: its share of the dashpot's power.
                 diss[i] += (dxk * wvx + dyk * wvy) * dt
             fxk = fn * nx - fs * ny
             fyk = fn * ny + fs * nx
-            fx[i] += fxk
-            fy[i] += fyk
-            tq[i] += -ri * fs
+            ecf[k, 0] = fxk
+            ecf[k, 1] = fyk
+            ecf[k, 2] = -ri * fs
             if store:
                 efx[k] = fxk
                 efy[k] = fyk
@@ -453,12 +393,18 @@ def element_forces(
 def disc_elements(x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
                   emat, laws, thickness, dt, frictional, damped, track, store, ehist, efx, efy,
                   eqx, eqy, fx, fy, tq, diss, work, mass_dashpot=False):  # fmt: skip
-    """:func:`element_forces` without the dashpots' books (``dash`` off), as
-    :func:`disc_pairs`."""
-    e = np.zeros(0)
-    element_forces(x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
-                   emat, laws, thickness, dt, frictional, damped, track, store, ehist, efx, efy,
-                   eqx, eqy, fx, fy, tq, diss, work, False, e, e, e, mass_dashpot)  # fmt: skip
+    """One evaluation of every disc's element contacts (:func:`element_contacts`), added to
+    its force sums (fx, fy N, tq N m) in candidate order."""
+    edisc = np.flatnonzero(estart[1:] > estart[:-1])
+    ecf = np.zeros((eelem.size, ELEMENT_COLUMNS))
+    element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel,
+                     eom, emat, laws, thickness, dt, frictional, damped, track, store, False,
+                     mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf)  # fmt: skip
+    for i in edisc:
+        for k in range(estart[i], estart[i + 1]):
+            fx[i] += ecf[k, 0]
+            fy[i] += ecf[k, 1]
+            tq[i] += ecf[k, 2]
 
 
 @nb.njit(parallel=True, **_JIT)

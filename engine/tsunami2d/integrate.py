@@ -1,8 +1,8 @@
 """Explicit integrator: leapfrog (central differences), velocities at half steps.
 
-Contract: one call of :func:`gather_kick_drift` completes each disc's force sum (its own pair
-rows were summed by the pair kernel; here the pairs in which it is the second member are
-gathered through the transposed list, so no two threads write one disc), then
+Contract: one step is one pass over the discs (:func:`scan_step`, after the few pairs that
+join two chunks: :func:`cross_pairs`): each disc's contact force is completed (its own list
+row, its element contacts, and its share of the pairs it is second in), then at once
 
     v(n+1/2) = [ (1 - a dt/2) v(n-1/2) + dt F(n)/m ] / (1 + a dt/2),   x(n+1) = x(n) + dt v(n+1/2)
 
@@ -39,175 +39,244 @@ def _local(f, v, alpha):
     return f
 
 
-@nb.njit(parallel=True, **_JIT)
-def gather_kick_drift(
-    nchunks,
-    x,
-    y,
-    th,
-    vx,
-    vy,
-    om,
-    r,
-    inv_m,
-    inv_i,
-    free,
-    kax,
-    kay,
-    trow_start,
-    tpair,
-    pfx,
-    pfy,
-    pft,
-    fx,
-    fy,
-    tq,
-    gx,
-    gy,
-    g,
-    dt,
-    alpha_g,
-    alpha_loc,
-    rotate,
-    frictional,
-    drift,
-    save_prev,
-    vxp,
-    vyp,
-    omp,
-    x_ref,
-    y_ref,
-    track,
-    diss,
-    work,
-    dash,
-    pdx,
-    pdy,
-    pdt,
-    dfx,
-    dfy,
-    dtq,
-    out_disp2,
-):
-    """Gather forces, kick, and (if ``drift``) move. See the module docstring. SI units;
-    (gx, gy) is the body acceleration (gravity and base-frame inertia), g gravity's size.
+@nb.njit(inline="always", **_JIT)
+def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, free, kax, kay,
+          vxp, vyp, omp, x_ref, y_ref, diss, work, coef, flags):  # fmt: skip
+    """Kick (and, if ``drift``, move) disc i under its contact force (fxi, fyi N, tqi N m;
+    dxi, dyi, dti its dashpot part, booked with ``dash``). See the module docstring. Returns
+    the disc's squared displacement since the lists were built (0 if it did not move).
+    ``coef`` = (gx, gy, g, dt, alpha_g, alpha_loc, c0, c1), ``flags`` = (rotate, drift,
+    save_prev, track, dash): scalars in tuples, as an inlined call takes at most 30
+    arguments (an outlined call, every array passed as its parts, cost more than the kick)."""
+    gx, gy, g, dt, alpha_g, alpha_loc, c0, c1 = coef
+    rotate, drift, save_prev, track, dash = flags
+    if free[i] == 0:
+        return 0.0
+    if save_prev:
+        vxp[i] = vx[i]
+        vyp[i] = vy[i]
+        omp[i] = om[i]
+    im = inv_m[i]
+    if free[i] == 2:
+        # Prescribed acceleration (fixed or zero): the disc ignores its forces; what drives
+        # it does work m a - F_contact - m g on it, booked as input.
+        vxo = vx[i]
+        vyo = vy[i]
+        vx[i] += kax[i] * dt
+        vy[i] += kay[i] * dt
+        if track:
+            vmx = 0.5 * (vxo + vx[i])
+            vmy = 0.5 * (vyo + vy[i])
+            work[i] += ((kax[i] - gx) / im - fxi) * vmx * dt
+            work[i] += ((kay[i] - gy) / im - fyi) * vmy * dt
+            if dash:
+                # Its spin is not integrated: it turns at om (if at all).
+                diss[i] -= (dxi * vmx + dyi * vmy + dti * om[i]) * dt
+        if not drift:
+            return 0.0
+        x[i] += vx[i] * dt
+        y[i] += vy[i] * dt
+        return (x[i] - x_ref[i]) ** 2 + (y[i] - y_ref[i]) ** 2
+    # Gravity, plus the inertial force of base shaking in the base frame.
+    fxi += gx / im
+    fyi += gy / im
+    if alpha_loc > 0.0:
+        fxi = _local(fxi, vx[i], alpha_loc)
+        fyi = _local(fyi, vy[i], alpha_loc)
+    vxo = vx[i]
+    vyo = vy[i]
+    vx[i] = c0 * vxo + c1 * fxi * im
+    vy[i] = c0 * vyo + c1 * fyi * im
+    if track:
+        vmx = 0.5 * (vxo + vx[i])
+        vmy = 0.5 * (vyo + vy[i])
+        if alpha_g > 0.0:
+            diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+        if dash:
+            diss[i] -= (dxi * vmx + dyi * vmy) * dt
+        # Work of the base-shaking inertial force (gravity is in the potential).
+        work[i] += (gx * vmx + (gy + g) * vmy) / im * dt
+    if rotate:
+        if alpha_loc > 0.0:
+            tqi = _local(tqi, om[i], alpha_loc)
+        omo = om[i]
+        om[i] = c0 * omo + c1 * tqi * inv_i[i]
+        if track and alpha_g > 0.0 and inv_i[i] > 0.0:
+            wm = 0.5 * (omo + om[i])
+            diss[i] += alpha_g / inv_i[i] * wm * wm * dt
+        if dash:
+            diss[i] -= dti * 0.5 * (omo + om[i]) * dt
+    if not drift:
+        return 0.0
+    x[i] += vx[i] * dt
+    y[i] += vy[i] * dt
+    th[i] += om[i] * dt
+    ddx = x[i] - x_ref[i]
+    ddy = y[i] - y_ref[i]
+    return ddx * ddx + ddy * ddy
 
-    With ``dash`` it gathers the dashpot part of each disc's force the same way (dfx, dfy, dtq
-    started by the contact kernels, pdx, pdy, pdt per pair) and books its power with the
-    step's mean velocity, -F_d . (v(n-1/2) + v(n+1/2))/2 dt: the work it does in leapfrog,
-    exactly, so that the dashpots' books are as accurate as the kinetic energy's."""
-    n = x.size
+
+# Columns of a cross pair's row in ``cf`` (cross_pairs): pair_contact's results, touching last.
+CROSS_COLUMNS = 8
+
+
+@nb.njit(parallel=True, **_JIT)
+def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
+                frictional, damped, track, dash, mass_dashpot, hist, cf):  # fmt: skip
+    """The pairs whose second disc lies in a later chunk (``xk``: pair index, ``xown``: row
+    owner), evaluated before the scan moves any disc: cf[q] = (fx, fy, fs, lost, dfx, dfy,
+    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`. Each row and hist[k] has
+    one writer."""
+    law, env_n, env_sig, env_tau = laws
+    for q in nb.prange(xk.size):
+        k = xk[q]
+        i = xown[q]
+        touch, a0, a1, a2, a3, a4, a5, a6 = contacts.pair_contact(
+            k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+            thickness, dt, frictional, damped, track, dash, mass_dashpot, hist,
+        )  # fmt: skip
+        cf[q, 0] = a0
+        cf[q, 1] = a1
+        cf[q, 2] = a2
+        cf[q, 3] = a3
+        cf[q, 4] = a4
+        cf[q, 5] = a5
+        cf[q, 6] = a6
+        cf[q, 7] = 1.0 if touch else 0.0
+
+
+@nb.njit(parallel=True, **_JIT)
+def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
+              inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, fx, fy, tq,
+              estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, frictional, rotate,
+              damped, track, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work,
+              mass_dashpot, out_disp2):  # fmt: skip
+    """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
+
+    Within a chunk discs are taken in index order. The half list has j > i, so when disc i's
+    row is evaluated the discs before it no longer need its position or velocity and every
+    pair in which it is the second member has been evaluated: its force is complete, and it
+    is kicked and moved at once, its partners' shares of each pair force being accumulated in
+    ``tsum`` (n, 3: fx, fy, torque) as they go. Evaluated before the scan: the pairs reaching
+    a later chunk (:func:`cross_pairs`, rows of ``cf``: chunk c's are xstart[c]..xstart[c+1]
+    in scan order; inc[instart[c]:instart[c+1]] are those whose second disc is in chunk c,
+    ascending), and the element contacts (``ecf``, per candidate:
+    :func:`tsunami2d.contacts.element_contacts`).
+
+    A disc's force is (its own row in list order, then its element contacts in candidate
+    order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
+    results are bitwise the same for any thread count. ``dsum`` does the same for the
+    dashpot parts when they are booked. Writes each disc's contact force to (fx, fy, tq) and,
+    per chunk, the largest squared displacement since the lists were built to ``out_disp2``."""
+    law, env_n, env_sig, env_tau = laws
+    dash = track and damped
     h = 0.5 * alpha_g * dt
-    c0 = (1.0 - h) / (1.0 + h)
-    c1 = dt / (1.0 + h)
-    for c in nb.prange(nchunks):
-        lo = c * n // nchunks
-        hi = (c + 1) * n // nchunks
+    coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
+    flags = (rotate, drift, save_prev, track, dash)
+    for c in nb.prange(bounds.size - 1):
+        lo = bounds[c]
+        hi = bounds[c + 1]
+        for m in range(instart[c], instart[c + 1]):
+            q = inc[m]
+            if cf[q, 7] == 0.0:
+                continue  # not touching: adds nothing
+            j = pair_j[xk[q]]
+            tsum[j, 0] -= cf[q, 0]
+            tsum[j, 1] -= cf[q, 1]
+            if frictional:
+                tsum[j, 2] += r[j] * cf[q, 2]
+            if dash:
+                dsum[j, 0] -= cf[q, 4]
+                dsum[j, 1] -= cf[q, 5]
+                dsum[j, 2] += r[j] * cf[q, 6]
+        p = xstart[c]
         dmax = 0.0
         for i in range(lo, hi):
-            fxi = fx[i]
-            fyi = fy[i]
-            tqi = tq[i]
-            for m in range(trow_start[i], trow_start[i + 1]):
-                k = tpair[m]
-                fxi -= pfx[k]
-                fyi -= pfy[k]
-                if frictional:
-                    tqi += r[i] * pft[k]
-            fx[i] = fxi
-            fy[i] = fyi
-            tq[i] = tqi
-            if free[i] == 0:
-                continue
+            ri = r[i]
+            fxi = 0.0
+            fyi = 0.0
+            tqi = 0.0
+            di = 0.0
             dxi = 0.0
             dyi = 0.0
             dti = 0.0
-            if dash:
-                dxi = dfx[i]
-                dyi = dfy[i]
-                dti = dtq[i]
-                for m in range(trow_start[i], trow_start[i + 1]):
-                    k = tpair[m]
-                    dxi -= pdx[k]
-                    dyi -= pdy[k]
-                    dti += r[i] * pdt[k]
-            if save_prev:
-                vxp[i] = vx[i]
-                vyp[i] = vy[i]
-                omp[i] = om[i]
-            im = inv_m[i]
-            if free[i] == 2:
-                # Prescribed acceleration (fixed or zero): the disc ignores its forces; what
-                # drives it does work m a - F_contact - m g on it, booked as input.
-                vxo = vx[i]
-                vyo = vy[i]
-                vx[i] += kax[i] * dt
-                vy[i] += kay[i] * dt
+            for k in range(row_start[i], row_start[i + 1]):
+                j = pair_j[k]
+                if j >= hi:
+                    touch = cf[p, 7] != 0.0
+                    fxk = cf[p, 0]
+                    fyk = cf[p, 1]
+                    fs = cf[p, 2]
+                    lost = cf[p, 3]
+                    dxk = cf[p, 4]
+                    dyk = cf[p, 5]
+                    fds = cf[p, 6]
+                    p += 1
+                else:
+                    touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
+                        k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                        thickness, dt, frictional, damped, track, dash, mass_dashpot, hist,
+                    )  # fmt: skip
                 if track:
-                    vmx = 0.5 * (vxo + vx[i])
-                    vmy = 0.5 * (vyo + vy[i])
-                    work[i] += ((kax[i] - gx) / im - fxi) * vmx * dt
-                    work[i] += ((kay[i] - gy) / im - fyi) * vmy * dt
+                    di += lost
+                if not touch:
+                    continue
+                if j < hi:  # the second disc's share (a later chunk's was taken above)
+                    tsum[j, 0] -= fxk
+                    tsum[j, 1] -= fyk
+                    if frictional:
+                        tsum[j, 2] += r[j] * fs
                     if dash:
-                        # Its spin is not integrated: it turns at om (if at all).
-                        diss[i] -= (dxi * vmx + dyi * vmy + dti * om[i]) * dt
-                if drift:
-                    x[i] += vx[i] * dt
-                    y[i] += vy[i] * dt
-                    d2 = (x[i] - x_ref[i]) ** 2 + (y[i] - y_ref[i]) ** 2
-                    if d2 > dmax:
-                        dmax = d2
-                continue
-            # Gravity, plus the inertial force of base shaking in the base frame.
-            fxi += gx / im
-            fyi += gy / im
-            if alpha_loc > 0.0:
-                fxi = _local(fxi, vx[i], alpha_loc)
-                fyi = _local(fyi, vy[i], alpha_loc)
-            vxo = vx[i]
-            vyo = vy[i]
-            vx[i] = c0 * vxo + c1 * fxi * im
-            vy[i] = c0 * vyo + c1 * fyi * im
+                        dsum[j, 0] -= dxk
+                        dsum[j, 1] -= dyk
+                        dsum[j, 2] += r[j] * fds
+                fxi += fxk
+                fyi += fyk
+                tqi += ri * fs
+                if dash:
+                    dxi += dxk
+                    dyi += dyk
+                    dti += ri * fds
             if track:
-                vmx = 0.5 * (vxo + vx[i])
-                vmy = 0.5 * (vyo + vy[i])
-                if alpha_g > 0.0:
-                    diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
+                diss[i] += di
+            for k in range(estart[i], estart[i + 1]):
+                fxi += ecf[k, 0]
+                fyi += ecf[k, 1]
+                tqi += ecf[k, 2]
                 if dash:
-                    diss[i] -= (dxi * vmx + dyi * vmy) * dt
-                # Work of the base-shaking inertial force (gravity is in the potential).
-                work[i] += (gx * vmx + (gy + g) * vmy) / im * dt
-            if rotate:
-                if alpha_loc > 0.0:
-                    tqi = _local(tqi, om[i], alpha_loc)
-                omo = om[i]
-                om[i] = c0 * omo + c1 * tqi * inv_i[i]
-                if track and alpha_g > 0.0 and inv_i[i] > 0.0:
-                    wm = 0.5 * (omo + om[i])
-                    diss[i] += alpha_g / inv_i[i] * wm * wm * dt
-                if dash:
-                    diss[i] -= dti * 0.5 * (omo + om[i]) * dt
-            if drift:
-                x[i] += vx[i] * dt
-                y[i] += vy[i] * dt
-                th[i] += om[i] * dt
-                ddx = x[i] - x_ref[i]
-                ddy = y[i] - y_ref[i]
-                d2 = ddx * ddx + ddy * ddy
-                if d2 > dmax:
-                    dmax = d2
+                    dxi += ecf[k, 3]
+                    dyi += ecf[k, 4]
+                    dti += ecf[k, 5]
+            fxi = fxi + tsum[i, 0]
+            fyi = fyi + tsum[i, 1]
+            tqi = tqi + tsum[i, 2]
+            tsum[i, 0] = 0.0  # ready for the next step
+            tsum[i, 1] = 0.0
+            tsum[i, 2] = 0.0
+            if dash:
+                dxi = dxi + dsum[i, 0]
+                dyi = dyi + dsum[i, 1]
+                dti = dti + dsum[i, 2]
+                dsum[i, 0] = 0.0
+                dsum[i, 1] = 0.0
+                dsum[i, 2] = 0.0
+            fx[i] = fxi
+            fy[i] = fyi
+            tq[i] = tqi
+            d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, free,
+                       kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
+                       flags)  # fmt: skip
+            if d2 > dmax:
+                dmax = d2
         out_disp2[c] = dmax
 
 
 @nb.njit(parallel=True, **_JIT)
-def drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2):
+def drift_only(bounds, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, out_disp2):
     """Move discs by v dt (the second half of a step split at a recording point)."""
-    n = x.size
-    for c in nb.prange(nchunks):
-        lo = c * n // nchunks
-        hi = (c + 1) * n // nchunks
+    for c in nb.prange(bounds.size - 1):
         dmax = 0.0
-        for i in range(lo, hi):
+        for i in range(bounds[c], bounds[c + 1]):
             if free[i] == 0:
                 continue
             x[i] += vx[i] * dt
@@ -248,7 +317,7 @@ def run_steps(
     stop_before_drift,
     drift_pending,
     skin,
-    nchunks,
+    chunks,
     x,
     y,
     th,
@@ -264,12 +333,7 @@ def run_steps(
     kay,
     row_start,
     pair_j,
-    trow_start,
-    tpair,
     hist,
-    pfx,
-    pfy,
-    pft,
     fx,
     fy,
     tq,
@@ -309,31 +373,32 @@ def run_steps(
     kin,
     mass_dashpot=False,
 ):
-    """Up to ``nsteps`` whole steps (drift if pending, contact forces, gather + kick + drift)
-    without returning to Python. Returns (steps done, drift pending, lists stale): it stops
-    early, before computing forces on stale lists, as soon as a disc has moved more than half
-    the skin since the lists were built; the caller rebuilds them and calls again.
-    ``mass_dashpot`` reads the dashpot tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS
-    convention, see :mod:`tsunami2d.contacts`); by default they are damping ratios."""
+    """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
+    pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
+    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.neighbors.split_chunks`.
+    Returns (steps done, drift pending, lists stale): it stops early, before computing forces
+    on stale lists, as soon as a disc has moved more than half the skin since the lists were
+    built; the caller rebuilds them and calls again. ``mass_dashpot`` reads the dashpot
+    tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS convention, see
+    :mod:`tsunami2d.contacts`); by default they are damping ratios."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
+    bounds, xstart, xk, xown, instart, inc = chunks
     gx = 0.0
     gy = -g
-    # The dashpots' books (see gather_kick_drift): scratch that each step's contact kernels
-    # overwrite before the gather reads it, only when the budget is tracked and dashpots exist.
+    # The dashpots' books (see _kick): only when the budget is tracked and dashpots exist.
     dash = track and damped
-    npd = pair_j.size if dash else 0
-    nd = x.size if dash else 0
-    pdx = np.empty(npd)
-    pdy = np.empty(npd)
-    pdt = np.empty(npd)
-    dfx = np.empty(nd)
-    dfy = np.empty(nd)
-    dtq = np.empty(nd)
+    n = x.size
+    cf = np.zeros((xk.size, CROSS_COLUMNS))
+    tsum = np.zeros((n, 3))  # each step's scan leaves it zero again
+    dsum = np.zeros((n if dash else 0, 3))
+    # Discs with element candidates, and each candidate's force (element_contacts).
+    edisc = np.flatnonzero(estart[1:] > estart[:-1]) if has_elements else np.zeros(0, np.int64)
+    ecf = np.zeros((eelem.size, contacts.ELEMENT_COLUMNS))
     e2 = 0.0
     done = 0
     while done < nsteps:
         if drift_pending:
-            drift_only(nchunks, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, disp2)
+            drift_only(bounds, x, y, th, vx, vy, om, free, dt, x_ref, y_ref, disp2)
             drift_pending = False
             if _lists_stale(disp2, skin):
                 return done, False, True
@@ -346,130 +411,21 @@ def run_steps(
         if base:
             gx = -_interp(b_tab, 0, b_tab.shape[0], t, 1)
             gy = -g - _interp(b_tab, 0, b_tab.shape[0], t, 2)
-        contacts.pair_forces(
-            x,
-            y,
-            vx,
-            vy,
-            om,
-            r,
-            inv_m,
-            mat,
-            row_start,
-            pair_j,
-            laws,
-            thickness,
-            dt,
-            frictional,
-            damped,
-            track,
-            hist,
-            pfx,
-            pfy,
-            pft,
-            fx,
-            fy,
-            tq,
-            diss,
-            dash,
-            pdx,
-            pdy,
-            pdt,
-            dfx,
-            dfy,
-            dtq,
-            mass_dashpot,
-        )
-        if has_elements:
-            contacts.element_forces(
-                x,
-                y,
-                vx,
-                vy,
-                om,
-                r,
-                inv_m,
-                mat,
-                estart,
-                eelem,
-                corners,
-                ecen,
-                evel,
-                eom,
-                emat,
-                laws,
-                thickness,
-                dt,
-                frictional_e,
-                damped,
-                track,
-                store,
-                ehist,
-                efx,
-                efy,
-                eqx,
-                eqy,
-                fx,
-                fy,
-                tq,
-                diss,
-                work,
-                dash,
-                dfx,
-                dfy,
-                dtq,
-                mass_dashpot,
-            )
+        if xk.size:
+            cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
+                        frictional, damped, track, dash, mass_dashpot, hist, cf)  # fmt: skip
+        if edisc.size:
+            contacts.element_contacts(
+                edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
+                emat, laws, thickness, dt, frictional_e, damped, track, store, dash,
+                mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf,
+            )  # fmt: skip
         hold = stop_before_drift and done == nsteps - 1
-        gather_kick_drift(
-            nchunks,
-            x,
-            y,
-            th,
-            vx,
-            vy,
-            om,
-            r,
-            inv_m,
-            inv_i,
-            free,
-            kax,
-            kay,
-            trow_start,
-            tpair,
-            pfx,
-            pfy,
-            pft,
-            fx,
-            fy,
-            tq,
-            gx,
-            gy,
-            g,
-            dt,
-            alpha_g,
-            alpha_loc,
-            rotate,
-            frictional,
-            not hold,
-            hold,
-            vxp,
-            vyp,
-            omp,
-            x_ref,
-            y_ref,
-            track,
-            diss,
-            work,
-            dash,
-            pdx,
-            pdy,
-            pdt,
-            dfx,
-            dfy,
-            dtq,
-            disp2,
-        )
+        scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
+                  inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, fx,
+                  fy, tq, estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
+                  frictional, rotate, damped, track, not hold, hold, vxp, vyp, omp, x_ref,
+                  y_ref, diss, work, mass_dashpot, disp2)  # fmt: skip
         done += 1
         if hold:
             drift_pending = True

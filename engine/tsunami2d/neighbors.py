@@ -2,9 +2,10 @@
 
 Contract:
 - :func:`build_pairs` returns the half list of disc pairs (i < j, in the current order) whose
-  surfaces are closer than ``skin``, in CSR form (``row_start``, ``pair_j``), plus its transpose
-  (``trow_start``, ``tpair``: for each disc the pairs in which it is the second member) so that
-  forces can be gathered per disc without atomics — deterministic for any thread count.
+  surfaces are closer than ``skin``, in CSR form (``row_start``, ``pair_j``).
+- :func:`split_chunks` cuts the discs into one contiguous chunk per thread and lists the pairs
+  that join two chunks: the step's fused pass (integrate.scan_step) evaluates those first and
+  everything else in one sweep, without atomics and deterministic for any thread count.
 - :func:`build_element_candidates` lists, per disc, the elements whose expanded box it is in.
 - Discs are re-sorted by cell at each rebuild (:func:`cell_order`): neighbours then sit close in
   memory. The caller permutes its arrays; ``gid`` keeps the original identity.
@@ -131,17 +132,9 @@ def _prefix(counts):
     return start
 
 
-@nb.njit(**_JIT)
-def _transpose(row_start, pair_j, n):
-    perm, tstart = _counting_sort(pair_j.astype(np.int64), n)
-    return tstart, perm.astype(np.int64)
-
-
 class PairList(NamedTuple):
     row_start: I64
     pair_j: I32
-    trow_start: I64
-    tpair: I64
 
 
 def build_pairs(
@@ -192,8 +185,65 @@ def build_pairs(
         pair_j,
         True,
     )
-    trow_start, tpair = _transpose(row_start, pair_j, n)
-    return PairList(row_start, pair_j, trow_start, tpair)
+    return PairList(row_start, pair_j)
+
+
+class Chunks(NamedTuple):
+    """Contiguous chunks of discs for the step's fused pass, and the pairs between them."""
+
+    bounds: I64  # chunk c is discs bounds[c] .. bounds[c+1]-1
+    xstart: I64  # chunk c's cross pairs are xk[xstart[c]:xstart[c+1]], in list order
+    xk: I64  # pair index of each cross pair (second disc in a later chunk)
+    xown: I64  # its row owner
+    instart: I64  # inc[instart[c]:instart[c+1]]: the cross pairs whose second disc is in c
+    inc: I64  # ... as indices into xk, ascending
+
+
+def chunk_bounds(row_start: I64, nchunks: int) -> I64:
+    """Cut n discs into ``nchunks`` contiguous chunks of about equal work (one unit per disc
+    and per listed pair)."""
+    n = row_start.size - 1
+    work = row_start + np.arange(n + 1)
+    cuts = np.searchsorted(work, np.arange(1, nchunks) * (work[-1] / nchunks))
+    return np.concatenate(([0], cuts, [n])).astype(np.int64)
+
+
+@nb.njit(**_JIT)
+def _cross_pairs(row_start, pair_j, bounds):
+    nch = bounds.size - 1
+    count = 0
+    for c in range(nch):
+        hi = bounds[c + 1]
+        for k in range(row_start[bounds[c]], row_start[hi]):
+            if pair_j[k] >= hi:
+                count += 1
+    xk = np.empty(count, np.int64)
+    xown = np.empty(count, np.int64)
+    target = np.empty(count, np.int64)
+    xstart = np.zeros(nch + 1, np.int64)
+    q = 0
+    for c in range(nch):
+        xstart[c] = q
+        hi = bounds[c + 1]
+        for i in range(bounds[c], hi):
+            for k in range(row_start[i], row_start[i + 1]):
+                j = pair_j[k]
+                if j >= hi:
+                    xk[q] = k
+                    xown[q] = i
+                    target[q] = np.searchsorted(bounds, j, side="right") - 1
+                    q += 1
+    xstart[nch] = q
+    inc, instart = _counting_sort(target, nch)  # stable: ascending within each chunk
+    return xstart, xk, xown, instart, inc
+
+
+def split_chunks(pairs: PairList, nchunks: int) -> Chunks:
+    """The chunks of the fused pass (:func:`chunk_bounds`) and the pairs between them, O(pairs).
+    One chunk has no cross pairs."""
+    bounds = chunk_bounds(pairs.row_start, max(1, nchunks))
+    xstart, xk, xown, instart, inc = _cross_pairs(pairs.row_start, pairs.pair_j, bounds)
+    return Chunks(bounds, xstart, xk, xown, instart, inc)
 
 
 @nb.njit(**_JIT)
@@ -304,7 +354,9 @@ def build_element_candidates(
 def carry_pair_history(old_row_start, old_pair_j, old_hist, new_to_old, row_start, pair_j):
     """Shear-spring history of each new pair, looked up in the old half list through the
     permutation ``new_to_old`` (new disc index -> old index): O(pairs), no sorting. The scalar
-    flips sign when the pair's row owner changed (its tangent is defined from the owner)."""
+    is copied as it is when the pair's row owner changed: the owner's tangent t and the
+    relative slip along it both flip, so the scalar (and the force +fs t on the owner) does
+    not (contacts.py)."""
     n = row_start.size - 1
     out = np.zeros(pair_j.size)
     for i in nb.prange(n):
@@ -315,7 +367,7 @@ def carry_pair_history(old_row_start, old_pair_j, old_hist, new_to_old, row_star
             b = max(oi, oj)
             for m in range(old_row_start[a], old_row_start[a + 1]):
                 if old_pair_j[m] == b:
-                    out[k] = old_hist[m] if a == oi else -old_hist[m]
+                    out[k] = old_hist[m]
                     break
     return out
 

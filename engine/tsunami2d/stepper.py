@@ -131,7 +131,9 @@ class Stepper:
         rmax = float(self.r.max())
         self.skin = float(skin) if skin is not None else 0.3 * rmax
         self.cell = 2.0 * rmax + self.skin
-        self.nchunks = max(1, min(n, 8 * numba.get_num_threads()))
+        # One chunk per thread: the fused pass sweeps each chunk in order (integrate.scan_step);
+        # results do not depend on the count.
+        self.nchunks = max(1, min(n, numba.get_num_threads()))
         self.disp2 = np.zeros(self.nchunks)
         self.step = 0  # completed kicks
         # Energy terms (J) in the accumulators that belong after the current instant.
@@ -192,9 +194,7 @@ class Stepper:
             perm=None if sorted_now else perm,
         )
         npairs = self.pairs.pair_j.size
-        self.pfx = np.zeros(npairs)
-        self.pfy = np.zeros(npairs)
-        self.pft = np.zeros(npairs)
+        self.chunks = neighbors.split_chunks(self.pairs, self.nchunks)
         if self.frictional and old_pairs is not None:
             self.hist = neighbors.carry_pair_history(
                 old_pairs.row_start,
@@ -240,7 +240,8 @@ class Stepper:
     def laws(self) -> tuple[np.ndarray, ...]:
         """The contact-law tables the kernels take, with this phase's dashpot ratios."""
         t, p = self.t, self.phase
-        return (t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig, t.env_tau)
+        return contacts.pack_laws(t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig,
+                                  t.env_tau)  # fmt: skip
 
     def set_motion(self, elements: np.ndarray, start: np.ndarray, table: np.ndarray,
                    pivot: np.ndarray) -> None:  # fmt: skip
@@ -292,12 +293,11 @@ class Stepper:
         remaining = nsteps
         while remaining > 0:
             done, self.drift_pending, stale = integrate.run_steps(
-                remaining, stop_before_drift, self.drift_pending, self.skin, self.nchunks,
+                remaining, stop_before_drift, self.drift_pending, self.skin, tuple(self.chunks),
                 self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
                 self.inv_i, self.mat, self.free, self.kax, self.kay, self.pairs.row_start,
-                self.pairs.pair_j,
-                self.pairs.trow_start, self.pairs.tpair, self.hist, self.pfx, self.pfy,
-                self.pft, self.fx, self.fy, self.tq, self.diss, self.work, self.cand.start,
+                self.pairs.pair_j, self.hist, self.fx, self.fy, self.tq, self.diss, self.work,
+                self.cand.start,
                 self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
                 self.ehist, self.efx, self.efy, self.eqx, self.eqy, self.laws(),
                 self.model.thickness, self.dt,

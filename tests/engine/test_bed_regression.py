@@ -10,6 +10,11 @@ the contact law, the integrator, the list rebuilds or the history carry moves th
 test_reproducibility.py), and 1e-6 leaves room for an ulp of libm or LLVM difference elsewhere
 growing through the settle, while a change of the physics shifts these numbers by far more
 (the dashpot alone changes the frictionless KE by ~1e-2).
+
+The settle does amplify a change of the order in which forces are summed: when the step became
+one fused pass (session 4), these values moved by 13 % (frictionless KE) and 3.3x (frictional KE,
+a residual 1e-7 of motion), while from the same settled tile the old and the new code agreed to
+1e-15. They were recorded again then; a physics change still moves them by more than 1e-6.
 """
 
 from __future__ import annotations
@@ -31,8 +36,8 @@ STEPS = 1000
 RTOL = 1e-6
 # (kinetic energy, floor force) after STEPS, LJ units; produced by this engine (see above).
 RECORDED = {
-    False: (9.90145073215322e-05, 196.55115401119397),
-    True: (2.7507210927920087e-07, 196.42456081784147),
+    False: (0.00011226819176172944, 196.82837884096259),
+    True: (9.200074169748719e-07, 196.00101176906992),
 }
 
 
@@ -69,7 +74,7 @@ def test_bed_regression(tile: vl.Bed, frictional: bool) -> None:
 
 def _laws(zn: float, zs: float) -> tuple[np.ndarray, ...]:
     t = vl._tables(True, zn, zs)
-    return (t.kn, t.ks, t.mu, t.coh, t.zn, t.zs, t.env_n, t.env_sig, t.env_tau)  # type: ignore[attr-defined]
+    return contacts.pack_laws(t.kn, t.ks, t.mu, t.coh, t.zn, t.zs, t.env_n, t.env_sig, t.env_tau)  # type: ignore[attr-defined]
 
 
 def _pair_force(laws: tuple[np.ndarray, ...], mass_dashpot: bool) -> np.ndarray:

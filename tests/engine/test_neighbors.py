@@ -68,10 +68,29 @@ def test_build_pairs_equals_brute_force(seed: int, far: float) -> None:
     d = np.hypot(x[rows] - x[pl.pair_j], y[rows] - y[pl.pair_j])
     assert np.any(d < r[rows] + r[pl.pair_j])  # the test set does contain overlaps
 
-    # The transpose lists, for each disc, exactly the pairs where it is the second member.
-    owners = np.repeat(np.arange(x.size), np.diff(pl.trow_start))
-    np.testing.assert_array_equal(pl.pair_j[pl.tpair], owners)
-    assert sorted(pl.tpair.tolist()) == list(range(pl.pair_j.size))
+    # The half list has j > i: the fused step relies on it (integrate.scan_step).
+    assert np.all(pl.pair_j > rows)
+
+    # Chunks: every pair whose second disc is in a later chunk is a cross pair, listed once,
+    # in list order per chunk, and found again under the chunk of its second disc.
+    for nch in (1, 2, 3, 7):
+        ch = neighbors.split_chunks(pl, nch)
+        assert ch.bounds[0] == 0 and ch.bounds[-1] == x.size and np.all(np.diff(ch.bounds) >= 0)
+        chunk_of = np.searchsorted(ch.bounds, np.arange(x.size), side="right") - 1
+        cross = np.flatnonzero(chunk_of[pl.pair_j] > chunk_of[rows])
+        np.testing.assert_array_equal(ch.xk, cross)
+        np.testing.assert_array_equal(ch.xown, rows[cross])
+        for c in range(nch):
+            mine = ch.xk[ch.xstart[c] : ch.xstart[c + 1]]
+            assert np.all(chunk_of[rows[mine]] == c)
+            inc = ch.inc[ch.instart[c] : ch.instart[c + 1]]
+            assert np.all(np.diff(inc) > 0)
+            np.testing.assert_array_equal(np.sort(ch.xk[inc]),
+                                          cross[chunk_of[pl.pair_j[cross]] == c])  # fmt: skip
+        if nch == 1:
+            assert ch.xk.size == 0
+        else:
+            assert ch.xk.size > 0
 
 
 def test_build_element_candidates_contains_every_close_element() -> None:
@@ -117,11 +136,11 @@ def test_build_element_candidates_without_elements() -> None:
 
 
 def test_shear_history_follows_each_contact_through_a_resort() -> None:
-    """The stepper stores each pair's shear spring oriented from its row owner. After the
-    discs are re-sorted (new index k was old index new_to_old[k]) and the list rebuilt with a
-    larger skin, carry_pair_history brings every value back to the same two discs, re-oriented
-    to the new row owner, and gives 0 to pairs that were not listed before (exact: values are
-    copied, not computed)."""
+    """After the discs are re-sorted (new index k was old index new_to_old[k]) and the list
+    rebuilt with a larger skin, carry_pair_history brings every value back to the same two
+    discs, unchanged even where the row owner changed (the shear scalar does not depend on
+    which disc owns the row: test_shear_spring_does_not_depend_on_the_row_owner), and gives 0
+    to pairs that were not listed before (exact: values are copied, not computed)."""
     box = (0.0, 0.0, 1.0, 0.6)
     x0, y0, r0 = random_discs(4, 400)
     xs, ys, rs, _, cs, grid = sorted_by_cell(x0, y0, r0, 0.003, box)
@@ -132,7 +151,7 @@ def test_shear_history_follows_each_contact_through_a_resort() -> None:
         gi = ident[np.repeat(np.arange(n), np.diff(pl.row_start))]
         gj = ident[pl.pair_j]
         lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
-        return (lo * 1000 + hi) * np.where(gi < gj, 1.0, -1.0)  # tied to the pair, oriented
+        return (lo * 1000 + hi).astype(np.float64)  # tied to the pair, not to its owner
 
     stored = owner_view(old, np.arange(n))
     new_to_old = np.random.default_rng(0).permutation(n).astype(np.int64)
@@ -164,3 +183,47 @@ def test_element_history_follows_each_disc() -> None:
     elem = np.array([1, 0, 1], np.int32)  # new 0 touches 1 and 0 (0 is new); new 1 touches 1
     out = neighbors.carry_element_history(old_start, old_elem, old_hist, new_to_old, start, elem)
     np.testing.assert_array_equal(out, [7.0, 0.0, 6.0])
+
+
+def test_shear_spring_does_not_depend_on_the_row_owner() -> None:
+    """Two discs pressed together (overlap 0.01 r-sum) and sliding past each other at fixed
+    velocities load their shear spring step by step. Half way, the discs swap indices, as a
+    re-sort can do, so the other disc owns the pair, and the spring is carried across. The
+    force on each disc afterwards must be the force of the run without the swap, to rounding
+    (1e-12): the shear scalar is the same seen from either disc. (The carry once flipped its
+    sign at such a swap, which reversed the friction force.)"""
+    one = np.ones((1, 1))
+    laws = contacts.pack_laws(one * 1e5, one * 1e5 * 2 / 7, one * 0.5, one * 0.0, one * 0.0,
+                              one * 0.0, np.zeros((1, 1), np.int64), np.zeros((1, 1, 8)),
+                              np.zeros((1, 1, 8)))  # fmt: skip
+    row_start = np.array([0, 1, 1], np.int64)
+    pair_j = np.array([1], np.int32)
+    a = {"x": 0.0, "y": 0.0, "vx": 0.0, "vy": -0.1, "om": 0.3}
+    b = {"x": 0.99, "y": 0.05, "vx": 0.0, "vy": 0.1, "om": -0.2}
+
+    def steps(first: dict[str, float], second: dict[str, float], hist: np.ndarray,
+              n: int) -> np.ndarray:  # fmt: skip
+        """n evaluations with ``first`` owning the pair; the force on ``first`` (fx, fy,
+        and the shear scalar)."""
+        arr = {k: np.array([first[k], second[k]]) for k in first}
+        out = [np.zeros(1) for _ in range(3)]
+        for _ in range(n):
+            contacts.disc_pairs(
+                arr["x"], arr["y"], arr["vx"], arr["vy"], arr["om"], np.full(2, 0.5),
+                np.ones(2), np.zeros(2, np.int32), row_start, pair_j, laws, 1.0, 1e-4, True,
+                False, False, hist, *out, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2),
+            )  # fmt: skip
+        return np.array([out[0][0], out[1][0], out[2][0]])
+
+    h_ref = np.zeros(1)
+    steps(a, b, h_ref, 50)
+    f_ref = steps(a, b, h_ref, 50)  # force on a, a owning the pair throughout
+    h = np.zeros(1)
+    steps(a, b, h, 50)
+    h_swapped = neighbors.carry_pair_history(row_start, pair_j, h, np.array([1, 0], np.int64),
+                                             row_start, pair_j)  # fmt: skip
+    np.testing.assert_array_equal(h_swapped, h)  # copied as it is
+    f_b = steps(b, a, h_swapped, 50)  # force on b, b owning the pair now
+    assert abs(f_ref[2]) > 1.0  # the spring is loaded (about 10 N here), well below its cap
+    np.testing.assert_allclose(-f_b[:2], f_ref[:2], rtol=1e-12)
+    assert f_b[2] == pytest.approx(f_ref[2], rel=1e-12)  # the same scalar: the same torques

@@ -109,10 +109,13 @@ def test_fault_offset_20_ft_in_a_tenth_of_a_second(tmp_path: Any) -> None:
 def test_fault_offset_undamped_books_the_element_work(tmp_path: Any) -> None:
     """The same fault without dashpots, sampled every 0.01 s so that the push is seen while
     it acts: the books, with the element's work summed by the trapezoid rule (second order),
-    stay within 2 % of the initial potential energy (measured 1.06 %, a transient during the
-    push, 0.46 % at the end; 0.35 % and 0.10 % at half and a quarter of the time step: second
-    order. With the work of each step booked whole at its start, 18 %)."""
-    sc = basin()
+    stay within 2 % of the initial potential energy (measured 1.41 %, a transient during the
+    push; 0.44 % and 0.12 % at half and a quarter of the time step: second order. With the
+    work of each step booked whole at its start, 18 %). The water is twice as stiff as in the
+    damped case: with 4e6 lbf/ft the undamped push squeezed discs to 0.496 r in one settled
+    packing and 0.629 r (past the watchdog's 0.5 r) in another that differs from it only by
+    the rounding of the turn-on's sums; with 8e6, 0.38 r."""
+    sc = basin(water_k=8e6)
     sc["damping"] = {"local": {"normal": 0.0}}
     sc["outputs"]["sample_interval"] = 0.01
     sc["disturbances"] = [{"kind": "fault", "elements": ["bed_b"], "offset": [0, 20],
