@@ -120,15 +120,16 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
 CROSS_COLUMNS = 8
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(**_JIT)
 def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
                 frictional, damped, track, dash, mass_dashpot, hist, cf):  # fmt: skip
     """The pairs whose second disc lies in a later chunk (``xk``: pair index, ``xown``: row
     owner), evaluated before the scan moves any disc: cf[q] = (fx, fy, fs, lost, dfx, dfy,
-    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`. Each row and hist[k] has
-    one writer."""
+    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`. Serial: they are about
+    one in 70 pairs per chunk boundary (1e5-disc bed: 4015 of 293 900, 45 us), and run as a
+    parallel region they took twice as long on 2 threads as on one."""
     law, env_n, env_sig, env_tau = laws
-    for q in nb.prange(xk.size):
+    for q in range(xk.size):
         k = xk[q]
         i = xown[q]
         touch, a0, a1, a2, a3, a4, a5, a6 = contacts.pair_contact(
@@ -147,10 +148,10 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
 
 @nb.njit(parallel=True, **_JIT)
 def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
-              inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, fx, fy, tq,
-              estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, frictional, rotate,
-              damped, track, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work,
-              mass_dashpot, out_disp2):  # fmt: skip
+              inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
+              thickness, dt, gx, gy, g, alpha_g, alpha_loc, frictional, rotate, damped, track,
+              drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, mass_dashpot,
+              out_disp2):  # fmt: skip
     """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
 
     Within a chunk discs are taken in index order. The half list has j > i, so when disc i's
@@ -166,8 +167,8 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
     A disc's force is (its own row in list order, then its element contacts in candidate
     order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
     results are bitwise the same for any thread count. ``dsum`` does the same for the
-    dashpot parts when they are booked. Writes each disc's contact force to (fx, fy, tq) and,
-    per chunk, the largest squared displacement since the lists were built to ``out_disp2``."""
+    dashpot parts when they are booked. Writes, per chunk, the largest squared displacement
+    since the lists were built to ``out_disp2``."""
     law, env_n, env_sig, env_tau = laws
     dash = track and damped
     h = 0.5 * alpha_g * dt
@@ -260,9 +261,6 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
                 dsum[i, 0] = 0.0
                 dsum[i, 1] = 0.0
                 dsum[i, 2] = 0.0
-            fx[i] = fxi
-            fy[i] = fyi
-            tq[i] = tqi
             d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, free,
                        kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
                        flags)  # fmt: skip
@@ -334,9 +332,6 @@ def run_steps(
     row_start,
     pair_j,
     hist,
-    fx,
-    fy,
-    tq,
     diss,
     work,
     estart,
@@ -422,8 +417,8 @@ def run_steps(
             )  # fmt: skip
         hold = stop_before_drift and done == nsteps - 1
         scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
-                  inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, fx,
-                  fy, tq, estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
+                  inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
+                  estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
                   frictional, rotate, damped, track, not hold, hold, vxp, vyp, omp, x_ref,
                   y_ref, diss, work, mass_dashpot, disp2)  # fmt: skip
         done += 1

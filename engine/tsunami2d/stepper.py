@@ -58,9 +58,6 @@ class Stepper:
         "kay",
         "diss",
         "work",
-        "fx",
-        "fy",
-        "tq",
     )
 
     def __init__(
@@ -70,10 +67,13 @@ class Stepper:
         dt: float,
         skin: float | None = None,
         mass_dashpot: bool = False,
+        chunks: int | None = None,
     ) -> None:
         """``dt`` in s; ``skin`` (m) of the Verlet lists, default from the radii.
         ``mass_dashpot`` reads the dashpot tables as rates gamma (1/s), c = m_eff gamma, the
-        LAMMPS gran/hooke/history convention (default: fractions of critical damping)."""
+        LAMMPS gran/hooke/history convention (default: fractions of critical damping).
+        ``chunks``: how many contiguous chunks the step's fused pass sweeps in parallel
+        (default one per thread); results do not depend on it."""
         self.model = model
         self.mass_dashpot = bool(mass_dashpot)
         self.plan = plan
@@ -99,9 +99,6 @@ class Stepper:
         # Prescribed accelerations of discs under a body_motion (free = 2), m/s^2.
         self.kax = np.zeros(n)
         self.kay = np.zeros(n)
-        self.fx = np.zeros(n)
-        self.fy = np.zeros(n)
-        self.tq = np.zeros(n)
         self.vxp = np.zeros(n)
         self.vyp = np.zeros(n)
         self.omp = np.zeros(n)
@@ -133,7 +130,7 @@ class Stepper:
         self.cell = 2.0 * rmax + self.skin
         # One chunk per thread: the fused pass sweeps each chunk in order (integrate.scan_step);
         # results do not depend on the count.
-        self.nchunks = max(1, min(n, numba.get_num_threads()))
+        self.nchunks = max(1, min(n, chunks or numba.get_num_threads()))
         self.disp2 = np.zeros(self.nchunks)
         self.step = 0  # completed kicks
         # Energy terms (J) in the accumulators that belong after the current instant.
@@ -296,7 +293,7 @@ class Stepper:
                 remaining, stop_before_drift, self.drift_pending, self.skin, tuple(self.chunks),
                 self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
                 self.inv_i, self.mat, self.free, self.kax, self.kay, self.pairs.row_start,
-                self.pairs.pair_j, self.hist, self.fx, self.fy, self.tq, self.diss, self.work,
+                self.pairs.pair_j, self.hist, self.diss, self.work,
                 self.cand.start,
                 self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
                 self.ehist, self.efx, self.efy, self.eqx, self.eqy, self.laws(),

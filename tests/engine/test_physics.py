@@ -205,7 +205,7 @@ def test_no_force_without_overlap(gap_over_r: float) -> None:
     )
     assert s.pairs.pair_j.size == 1  # the pair is in the list: the law, not the search, decides
     s.advance(100)
-    for a in (s.fx, s.fy, s.tq, s.vx, s.vy):
+    for a in (s.vx, s.vy, s.om):
         assert np.all(a == 0.0)
     np.testing.assert_array_equal(s.by_gid(s.x), [0.0, x2])
     np.testing.assert_array_equal(s.y, [0.0, 0.0])

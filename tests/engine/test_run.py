@@ -255,9 +255,38 @@ def test_single_disc_without_domain_runs() -> None:
     assert tsunami2d.simulate(free_fall_scene(domain=False)).status == "complete"
 
 
+def test_results_do_not_depend_on_the_chunks() -> None:
+    """The step's fused pass sweeps contiguous chunks of discs (one per thread), the pairs
+    between chunks evaluated first; every disc's force is summed in the same order for any
+    chunking. So 1, 2 and 7 chunks on one thread give bit-identical trajectories, shear
+    springs and energy books (exact), with friction, dashpots, walls and the books on."""
+    from tsunami2d.physics_plan import make_plan
+    from tsunami2d.stepper import Stepper
+
+    scene = box()
+    for mat in scene["materials"].values():
+        mat["friction_angle"] = 25.0
+    scene["damping"] = {"local": {"normal": 0.2, "shear": 0.2}}
+    si = to_si(parse_scene(scene))
+    states = []
+    for chunks in (1, 2, 7):
+        s = Stepper(build_model(si), make_plan(si), DT, chunks=chunks)
+        s.advance(1500, stop_before_drift=True)
+        assert s.nchunks == chunks and s.rebuilds > 0
+        if chunks > 1:
+            assert s.chunks.xk.size > 0  # pairs between chunks were there
+        state = [s.by_gid(a) for a in (s.x, s.y, s.vx, s.vy, s.om, s.diss, s.work)]
+        states.append((state, s.elastic_energy(), s.kinetic_energy()))
+    assert states[0][0][5].sum() > 0.0  # dashpots and slip did dissipate
+    for state, elastic, kinetic in states[1:]:
+        for a, b in zip(state, states[0][0], strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert (elastic, kinetic) == states[0][1:]
+
+
 def test_results_do_not_depend_on_the_thread_count() -> None:
-    """The kernels never let two threads write one disc (pair rows, then a gather through the
-    transposed list), so one and two threads give bit-identical trajectories (exact)."""
+    """No two threads write one disc (each sweeps its own chunk; test above), so one and two
+    threads give bit-identical trajectories (exact)."""
     import numba
 
     if numba.config.NUMBA_NUM_THREADS < 2:
