@@ -120,16 +120,14 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
 CROSS_COLUMNS = 8
 
 
-@nb.njit(**_JIT)
+@nb.njit(parallel=True, **_JIT)
 def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
                 frictional, damped, track, dash, mass_dashpot, hist, cf):  # fmt: skip
     """The pairs whose second disc lies in a later chunk (``xk``: pair index, ``xown``: row
     owner), evaluated before the scan moves any disc: cf[q] = (fx, fy, fs, lost, dfx, dfy,
-    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`. Serial: they are about
-    one in 70 pairs per chunk boundary (1e5-disc bed: 4015 of 293 900, 45 us), and run as a
-    parallel region they took twice as long on 2 threads as on one."""
+    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`."""
     law, env_n, env_sig, env_tau = laws
-    for q in range(xk.size):
+    for q in nb.prange(xk.size):
         k = xk[q]
         i = xown[q]
         touch, a0, a1, a2, a3, a4, a5, a6 = contacts.pair_contact(

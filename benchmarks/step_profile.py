@@ -1,0 +1,97 @@
+"""Where a step's time goes: each pass of the fused step timed alone on the LAMMPS-comparison
+bed (benchmarks/vs_lammps.py), then the whole step, in microseconds per step.
+
+    NUMBA_NUM_THREADS=1 python benchmarks/step_profile.py --discs 100000
+    NUMBA_NUM_THREADS=2 OMP_WAIT_POLICY=ACTIVE python benchmarks/step_profile.py --discs 100000
+
+Passes (integrate.run_steps): ``cross`` (pairs between chunks, serial), ``elements`` (disc-element
+contacts), ``sweep`` (integrate.scan_step: pair forces, kick, drift), and ``step`` (Stepper.advance,
+list rebuilds included). Each pass is called in a compiled loop with the state frozen (no drift),
+so its figure excludes Python call overhead. Best of 3. Run it alone: it is a wall-clock figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import vs_lammps as vl  # noqa: E402
+
+from tsunami2d import contacts, integrate  # noqa: E402
+
+
+@nb.njit(cache=False)
+def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional):  # type: ignore[no-untyped-def]
+    bounds, xstart, xk, xown, instart, inc = c
+    x, y, th, vx, vy, om, r, inv_m, inv_i, mat, free, kax, kay = st[:13]
+    row_start, pair_j, hist, estart, eelem, corners, ecen, evel, eom, emat, ehist = st[13:24]
+    efx, efy, eqx, eqy, vxp, vyp, omp, xr, yr, diss, work = st[24:]
+    for _ in range(reps):
+        if which == 0:
+            integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, law, 1.0, dt,
+                                  frictional, True, False, False, True, hist, cf)  # fmt: skip
+        elif which == 1:
+            contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem,
+                                      corners, ecen, evel, eom, emat, law, 1.0, dt, frictional,
+                                      True, False, False, False, True, ehist, efx, efy, eqx, eqy,
+                                      diss, work, ecf)  # fmt: skip
+        else:
+            integrate.scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx,
+                                vy, om, r, inv_m, inv_i, mat, free, kax, kay, row_start, pair_j,
+                                hist, tsum, dsum, estart, law, 1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0,
+                                frictional, frictional, True, False, False, False, vxp, vyp, omp,
+                                xr, yr, diss, work, True, disp2)  # fmt: skip
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--discs", type=int, default=100_000)
+    p.add_argument("--frictionless", action="store_true")
+    p.add_argument("--chunks", type=int, default=None, help="default: one per thread")
+    a = p.parse_args()
+    fric = not a.frictionless
+    bed = vl.tiled(vl.settled_tile(quiet=True), a.discs)
+    s = vl.make_stepper(bed, fric, walls=False)
+    if a.chunks:
+        s.nchunks = a.chunks
+        s.disp2 = np.zeros(a.chunks)
+    vl.start(s)
+    vl.advance(s, 5)
+    s._rebuild()
+    c = s.chunks
+    cand = s.cand
+    st = (s.x, s.y, s.th, s.vx, s.vy, s.om, s.r, s.inv_m, s.inv_i, s.mat, s.free, s.kax, s.kay,
+          s.pairs.row_start, s.pairs.pair_j, s.hist, cand.start, cand.elem, s.corners, s.ecen,
+          s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy, s.eqx, s.eqy, s.vxp, s.vyp, s.omp,
+          s.x_ref, s.y_ref, s.diss, s.work)  # fmt: skip
+    cf = np.zeros((c.xk.size, integrate.CROSS_COLUMNS))
+    edisc = np.flatnonzero(np.diff(cand.start))
+    ecf = np.zeros((cand.elem.size, contacts.ELEMENT_COLUMNS))
+    tsum = np.zeros((s.n, 3))
+    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, np.zeros((0, 3)), s.disp2, fric)
+    reps = max(20, int(3e7 / s.n))
+    print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
+          f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "
+          f"{edisc.size} discs with element candidates")  # fmt: skip
+    for which, name in ((0, "cross"), (1, "elements"), (2, "sweep")):
+        _loop(2, which, *args)
+        best = min(_timed(lambda w=which: _loop(reps, w, *args)) for _ in range(3)) / reps
+        print(f"  {name:9s} {best * 1e6:10.1f} us/step")
+    best = min(_timed(lambda: vl.advance(s, reps)) for _ in range(3)) / reps
+    print(f"  {'step':9s} {best * 1e6:10.1f} us/step  ({s.n / best / 1e6:.2f} Mps/s)")
+
+
+def _timed(f: object) -> float:
+    t = time.perf_counter()
+    f()  # type: ignore[operator]
+    return time.perf_counter() - t
+
+
+if __name__ == "__main__":
+    main()
