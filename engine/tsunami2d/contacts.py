@@ -48,6 +48,28 @@ _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 
 
 @nb.njit(inline="always", **_JIT)
+def dashpot(zeta, meff, k, mass_dashpot):
+    """Dashpot coefficient (N s/m) of a spring k (N/m) on an effective mass meff (kg):
+    2 zeta sqrt(meff k) with zeta a fraction of critical, or, with ``mass_dashpot``, meff
+    zeta with zeta a rate gamma (1/s)."""
+    if mass_dashpot:
+        return zeta * meff
+    return 2.0 * zeta * math.sqrt(meff * k)
+
+
+@nb.njit(inline="always", **_JIT)
+def normal_force(kn, overlap, vn, meff, zeta, damped, mass_dashpot):
+    """Compressive normal force (N): kn overlap - cn vn, clipped at 0 (no tension; a dashpot
+    cannot pull). vn > 0 is separation."""
+    fn = kn * overlap
+    if damped:
+        fn -= dashpot(zeta, meff, kn, mass_dashpot) * vn
+    if fn < 0.0:
+        fn = 0.0
+    return fn
+
+
+@nb.njit(inline="always", **_JIT)
 def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau):
     """Largest shear force a contact carries, N: c A + fn tan(phi), or tau(sigma) A."""
     area = 2.0 * rmin * thickness
@@ -165,17 +187,8 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     rvx = vx[j] - vx[i]
     rvy = vy[j] - vy[i]
     vn = rvx * nx + rvy * ny
-    fn = kn * overlap
-    meff = 0.0
-    if damped:
-        meff = 1.0 / (inv_m[i] + inv_m[j])
-        if mass_dashpot:
-            cn = law[mi, mj, ZN] * meff
-        else:
-            cn = 2.0 * law[mi, mj, ZN] * math.sqrt(meff * kn)
-        fn -= cn * vn
-    if fn < 0.0:
-        fn = 0.0
+    meff = 1.0 / (inv_m[i] + inv_m[j]) if damped else 0.0
+    fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
     fs = 0.0
     fds = 0.0
     lost = 0.0
@@ -184,12 +197,7 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
         # velocity both flip with the owner), so hist[k] does not depend on who owns the row.
         vt = -rvx * ny + rvy * nx - (ri * om[i] + rj * om[j])
         ks = law[mi, mj, KS]
-        cs = 0.0
-        if damped:
-            if mass_dashpot:
-                cs = law[mi, mj, ZS] * meff
-            else:
-                cs = 2.0 * law[mi, mj, ZS] * math.sqrt(meff * ks)
+        cs = dashpot(law[mi, mj, ZS], meff, ks, mass_dashpot) if damped else 0.0
         fmax = shear_strength(fn, min(ri, rj), thickness, law[mi, mj, MU], law[mi, mj, COH],
                               env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj])  # fmt: skip
         s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
@@ -333,29 +341,15 @@ def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corn
             rvx = vx[i] - wvx
             rvy = vy[i] - wvy
             vn = rvx * nx + rvy * ny
-            fn = kn * overlap
-            meff = 0.0
-            if damped:
-                meff = 1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0
-                if mass_dashpot:
-                    cn = law[mi, me, ZN] * meff
-                else:
-                    cn = 2.0 * law[mi, me, ZN] * math.sqrt(meff * kn)
-                fn -= cn * vn
-            if fn < 0.0:
-                fn = 0.0
+            meff = (1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0) if damped else 0.0
+            fn = normal_force(kn, overlap, vn, meff, law[mi, me, ZN], damped, mass_dashpot)
             fs = 0.0
             fds = 0.0
             if frictional:
                 # Tangential slip of the disc's contact point relative to the element.
                 vt = -rvx * ny + rvy * nx - ri * om[i]
                 ks = law[mi, me, KS]
-                cs = 0.0
-                if damped:
-                    if mass_dashpot:
-                        cs = law[mi, me, ZS] * meff
-                    else:
-                        cs = 2.0 * law[mi, me, ZS] * math.sqrt(meff * ks)
+                cs = dashpot(law[mi, me, ZS], meff, ks, mass_dashpot) if damped else 0.0
                 fmax = shear_strength(fn, ri, thickness, law[mi, me, MU], law[mi, me, COH],
                                       env_n[mi, me], env_sig[mi, me], env_tau[mi, me])  # fmt: skip
                 s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
