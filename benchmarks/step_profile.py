@@ -70,11 +70,8 @@ def main() -> None:
           s.pairs.row_start, s.pairs.pair_j, s.hist, cand.start, cand.elem, s.corners, s.ecen,
           s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy, s.eqx, s.eqy, s.vxp, s.vyp, s.omp,
           s.x_ref, s.y_ref, s.diss, s.work)  # fmt: skip
-    cf = np.zeros((c.xk.size, integrate.CROSS_COLUMNS))
-    edisc = np.flatnonzero(np.diff(cand.start))
-    ecf = np.zeros((cand.elem.size, contacts.ELEMENT_COLUMNS))
-    tsum = np.zeros((s.n, 3))
-    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, np.zeros((0, 3)), s.disp2, fric)
+    cf, tsum, dsum, edisc, ecf = s.scratch
+    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric)
     reps = max(20, int(3e7 / s.n))
     print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
           f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "

@@ -356,7 +356,6 @@ def run_steps(
     damped,
     track,
     store,
-    has_elements,
     vxp,
     vyp,
     omp,
@@ -364,11 +363,14 @@ def run_steps(
     y_ref,
     disp2,
     kin,
+    scratch,
     mass_dashpot=False,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
     pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
-    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.neighbors.split_chunks`.
+    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.neighbors.split_chunks`;
+    ``scratch`` = (cf, tsum, dsum, edisc, ecf), the stepper's buffers for this list build
+    (:meth:`tsunami2d.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
     Returns (steps done, drift pending, lists stale): it stops early, before computing forces
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
     built; the caller rebuilds them and calls again. ``mass_dashpot`` reads the dashpot
@@ -380,13 +382,7 @@ def run_steps(
     gy = -g
     # The dashpots' books (see _kick): only when the budget is tracked and dashpots exist.
     dash = track and damped
-    n = x.size
-    cf = np.zeros((xk.size, CROSS_COLUMNS))
-    tsum = np.zeros((n, 3))  # each step's scan leaves it zero again
-    dsum = np.zeros((n if dash else 0, 3))
-    # Discs with element candidates, and each candidate's force (element_contacts).
-    edisc = np.flatnonzero(estart[1:] > estart[:-1]) if has_elements else np.zeros(0, np.int64)
-    ecf = np.zeros((eelem.size, contacts.ELEMENT_COLUMNS))
+    cf, tsum, dsum, edisc, ecf = scratch
     e2 = 0.0
     done = 0
     while done < nsteps:

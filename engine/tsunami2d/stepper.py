@@ -218,6 +218,16 @@ class Stepper:
             )
         else:
             self.ehist = np.zeros(nc)
+        # Scratch of the step (integrate.run_steps), sized for these lists: the cross pairs'
+        # and the element contacts' rows, the partners' force sums (and their dashpot parts when
+        # the books are kept; both left zero by every step), the discs with element candidates.
+        self.scratch = (
+            np.zeros((self.chunks.xk.size, integrate.CROSS_COLUMNS)),
+            np.zeros((self.n, 3)),
+            np.zeros((self.n if self.track else 0, 3)),
+            np.flatnonzero(self.cand.start[1:] > self.cand.start[:-1]),
+            np.zeros((nc, contacts.ELEMENT_COLUMNS)),
+        )
         self.efx = np.zeros(nc)
         self.efy = np.zeros(nc)
         self.eqx = np.zeros(nc)
@@ -300,9 +310,8 @@ class Stepper:
                 self.model.thickness, self.dt,
                 self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
                 self.frictional_e, self.rotate, p.damped, self.track,
-                self.store_element_forces, self.corners.shape[0] > 0, self.vxp, self.vyp,
-                self.omp, self.x_ref, self.y_ref, self.disp2, self._kinematics(),
-                self.mass_dashpot,
+                self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
+                self.y_ref, self.disp2, self._kinematics(), self.scratch, self.mass_dashpot,
             )  # fmt: skip
             self.step += done
             remaining -= done
