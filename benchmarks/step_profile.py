@@ -24,10 +24,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import vs_lammps as vl  # noqa: E402
 
 from tsunami2d import contacts, integrate  # noqa: E402
+from tsunami2d.plan_key import StepPlan  # noqa: E402
 
 
 @nb.njit(cache=False)
-def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional):  # type: ignore[no-untyped-def]
+def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional, plan):  # type: ignore[no-untyped-def]
     bounds, xstart, xk, xown, instart, inc = c
     x, y, th, vx, vy, om, r, inv_m, inv_i, mat, free, kax, kay = st[:13]
     row_start, pair_j, hist, estart, eelem, corners, ecen, evel, eom, emat, ehist = st[13:24]
@@ -45,8 +46,8 @@ def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, fricti
             integrate.scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx,
                                 vy, om, r, inv_m, inv_i, mat, free, kax, kay, row_start, pair_j,
                                 hist, tsum, dsum, estart, law, 1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0,
-                                frictional, frictional, True, False, False, False, vxp, vyp, omp,
-                                xr, yr, diss, work, True, disp2)  # fmt: skip
+                                plan, False, False, vxp, vyp, omp, xr, yr, diss, work,
+                                disp2)  # fmt: skip
 
 
 def main() -> None:
@@ -71,7 +72,8 @@ def main() -> None:
           s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy, s.eqx, s.eqy, s.vxp, s.vyp, s.omp,
           s.x_ref, s.y_ref, s.diss, s.work)  # fmt: skip
     cf, tsum, dsum, edisc, ecf = s.scratch
-    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric)
+    plan = StepPlan.of(frictional=fric, rotate=fric, damped=True, track=False, mass_dashpot=True)
+    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric, plan)
     reps = max(20, int(3e7 / s.n))
     print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
           f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "

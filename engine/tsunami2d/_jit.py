@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numba
 
-KERNEL_MODULES = ("contacts.py", "integrate.py", "neighbors.py", "_jit.py")
+KERNEL_MODULES = ("contacts.py", "integrate.py", "neighbors.py", "plan_key.py", "_jit.py")
 
 
 def kernel_hash() -> str:

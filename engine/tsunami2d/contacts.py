@@ -70,10 +70,11 @@ def normal_force(kn, overlap, vn, meff, zeta, damped, mass_dashpot):
 
 
 @nb.njit(inline="always", **_JIT)
-def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau):
-    """Largest shear force a contact carries, N: c A + fn tan(phi), or tau(sigma) A."""
+def shear_strength(fn, rmin, thickness, mu, coh, env_n, env_sig, env_tau, curved):
+    """Largest shear force a contact carries, N: c A + fn tan(phi), or tau(sigma) A (only
+    if ``curved``: a scene has envelopes)."""
     area = 2.0 * rmin * thickness
-    if env_n == 0:
+    if not curved or env_n == 0:
         return coh * area + mu * fn
     sigma = fn / area
     k = env_n - 1
@@ -150,7 +151,7 @@ def pack_laws(
 
 @nb.njit(inline="always", **_JIT)
 def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                 thickness, dt, frictional, damped, track, dash, mass_dashpot,
+                 thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
                  hist):  # fmt: skip
     """The law of listed pair k = (i, j), i its row owner (``law``, ``env_*``: the parts of
     :func:`pack_laws`, passed apart: an array taken out of a tuple inside a loop is reference
@@ -199,7 +200,8 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
         ks = law[mi, mj, KS]
         cs = dashpot(law[mi, mj, ZS], meff, ks, mass_dashpot) if damped else 0.0
         fmax = shear_strength(fn, min(ri, rj), thickness, law[mi, mj, MU], law[mi, mj, COH],
-                              env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj])  # fmt: skip
+                              env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj],
+                              curved)  # fmt: skip
         s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
         hist[k] = s_new
         fds = fs - s_new
@@ -231,7 +233,7 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
         for k in range(row_start[i], row_start[i + 1]):
             touch, fxk, fyk, fs, lost, _dx, _dy, _ds = pair_contact(
                 k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                thickness, dt, frictional, damped, track, False, mass_dashpot, hist,
+                thickness, dt, frictional, damped, track, False, mass_dashpot, True, hist,
             )  # fmt: skip
             pfx[k] = fxk
             pfy[k] = fyk
@@ -351,7 +353,8 @@ def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corn
                 ks = law[mi, me, KS]
                 cs = dashpot(law[mi, me, ZS], meff, ks, mass_dashpot) if damped else 0.0
                 fmax = shear_strength(fn, ri, thickness, law[mi, me, MU], law[mi, me, COH],
-                                      env_n[mi, me], env_sig[mi, me], env_tau[mi, me])  # fmt: skip
+                                      env_n[mi, me], env_sig[mi, me], env_tau[mi, me],
+                                      True)  # fmt: skip
                 s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
                 ehist[k] = s_new
                 # The spring resists the disc's slip: force on the disc is -fs along t.

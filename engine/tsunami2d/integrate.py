@@ -26,6 +26,7 @@ from . import (
     contacts,
 )
 from .contacts import FASTMATH
+from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, term_on
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 
@@ -132,7 +133,7 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
         i = xown[q]
         touch, a0, a1, a2, a3, a4, a5, a6 = contacts.pair_contact(
             k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-            thickness, dt, frictional, damped, track, dash, mass_dashpot, hist,
+            thickness, dt, frictional, damped, track, dash, mass_dashpot, True, hist,
         )  # fmt: skip
         cf[q, 0] = a0
         cf[q, 1] = a1
@@ -147,9 +148,8 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
 @nb.njit(parallel=True, **_JIT)
 def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
               inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
-              thickness, dt, gx, gy, g, alpha_g, alpha_loc, frictional, rotate, damped, track,
-              drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, mass_dashpot,
-              out_disp2):  # fmt: skip
+              thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev, vxp, vyp,
+              omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
     """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
 
     Within a chunk discs are taken in index order. The half list has j > i, so when disc i's
@@ -166,13 +166,24 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
     order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
     results are bitwise the same for any thread count. ``dsum`` does the same for the
     dashpot parts when they are booked. Writes, per chunk, the largest squared displacement
-    since the lists were built to ``out_disp2``."""
+    since the lists were built to ``out_disp2``.
+
+    ``plan`` (:class:`tsunami2d.plan_key.StepPlan`) says which terms are on: the pass is
+    compiled once per plan, without the code of the terms that are off."""
     law, env_n, env_sig, env_tau = laws
-    dash = track and damped
     h = 0.5 * alpha_g * dt
     coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
-    flags = (rotate, drift, save_prev, track, dash)
     for c in nb.prange(bounds.size - 1):
+        # Decoded inside the parallel body: a value from outside it would reach the threads'
+        # code as a run-time argument, and the terms that are off would be compiled in again.
+        frictional = term_on(plan, FRICTIONAL)
+        rotate = term_on(plan, ROTATE)
+        damped = term_on(plan, DAMPED)
+        track = term_on(plan, TRACK)
+        mass_dashpot = term_on(plan, MASS_DASHPOT)
+        curved = term_on(plan, CURVED)
+        dash = track and damped
+        flags = (rotate, drift, save_prev, track, dash)
         lo = bounds[c]
         hi = bounds[c + 1]
         for m in range(instart[c], instart[c + 1]):
@@ -214,7 +225,8 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
                 else:
                     touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
                         k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                        thickness, dt, frictional, damped, track, dash, mass_dashpot, hist,
+                        thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
+                        hist,
                     )  # fmt: skip
                 if track:
                     di += lost
@@ -364,6 +376,7 @@ def run_steps(
     disp2,
     kin,
     scratch,
+    plan,
     mass_dashpot=False,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
@@ -375,7 +388,9 @@ def run_steps(
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
     built; the caller rebuilds them and calls again. ``mass_dashpot`` reads the dashpot
     tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS convention, see
-    :mod:`tsunami2d.contacts`); by default they are damping ratios."""
+    :mod:`tsunami2d.contacts`); by default they are damping ratios. ``plan`` is
+    the :class:`tsunami2d.plan_key.StepPlan` of the same flags, for which the fused pass is
+    compiled."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     bounds, xstart, xk, xown, instart, inc = chunks
     gx = 0.0
@@ -412,9 +427,8 @@ def run_steps(
         hold = stop_before_drift and done == nsteps - 1
         scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
                   inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
-                  estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
-                  frictional, rotate, damped, track, not hold, hold, vxp, vyp, omp, x_ref,
-                  y_ref, diss, work, mass_dashpot, disp2)  # fmt: skip
+                  estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, not hold,
+                  hold, vxp, vyp, omp, x_ref, y_ref, diss, work, disp2)  # fmt: skip
         done += 1
         if hold:
             drift_pending = True

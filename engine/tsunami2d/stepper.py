@@ -20,6 +20,7 @@ import numpy as np
 from . import contacts, integrate, neighbors
 from .model import Model
 from .physics_plan import Plan
+from .plan_key import StepPlan
 
 F64 = np.ndarray
 
@@ -297,6 +298,10 @@ class Stepper:
 
     def _advance(self, nsteps: int, stop_before_drift: bool) -> None:
         p = self.phase
+        # The fused pass is compiled for exactly the terms this plan and phase switch on.
+        plan = StepPlan.of(frictional=self.frictional, rotate=self.rotate, damped=p.damped,
+                           track=self.track, mass_dashpot=self.mass_dashpot,
+                           curved=bool(np.any(self.t.env_n > 0)))  # fmt: skip
         remaining = nsteps
         while remaining > 0:
             done, self.drift_pending, stale = integrate.run_steps(
@@ -311,7 +316,8 @@ class Stepper:
                 self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
-                self.y_ref, self.disp2, self._kinematics(), self.scratch, self.mass_dashpot,
+                self.y_ref, self.disp2, self._kinematics(), self.scratch, plan,
+                self.mass_dashpot,
             )  # fmt: skip
             self.step += done
             remaining -= done

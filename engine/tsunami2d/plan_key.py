@@ -1,0 +1,102 @@
+"""The physics plan as the compiled step sees it: a key whose numba type carries the terms.
+
+:mod:`tsunami2d.physics_plan` decides which terms a scene switches on. The fused step
+(:func:`tsunami2d.integrate.scan_step`) is then compiled for exactly those terms: a
+:class:`StepPlan` is passed to the kernels, its numba type is ``StepPlan(bits)``, so numba
+compiles (and caches on disk) one specialisation per set of terms, and
+``term_on(plan, FRICTIONAL)`` is a compile-time constant inside it. A term that is off is not
+in the machine code at all: as run-time flags, the branches of the terms that were off cost
+10 % of the step (benchmarks/step_profile.py). Each plan met costs one compile of the fused
+pass, once per machine (the cache keeps it).
+
+(A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
+call from Python then re-entered the compiler to find the literal version: 84 ms a call.)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from numba.core import types
+from numba.extending import (
+    NativeValue,
+    models,
+    overload,
+    register_model,
+    typeof_impl,
+    unbox,
+)
+
+from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+
+# The terms, as bits of the key.
+FRICTIONAL = 1  # shear springs and Mohr-Coulomb slip between discs
+ROTATE = 2  # disc spin integrated
+DAMPED = 4  # contact dashpots
+TRACK = 8  # energy books (work, dissipation)
+MASS_DASHPOT = 16  # dashpot tables read as rates gamma (1/s), the LAMMPS convention
+CURVED = 32  # some material pair has a curved strength envelope tau(sigma)
+
+_NAMES = {
+    FRICTIONAL: "frictional",
+    ROTATE: "rotate",
+    DAMPED: "damped",
+    TRACK: "track",
+    MASS_DASHPOT: "mass_dashpot",
+    CURVED: "curved",
+}
+
+
+class StepPlan:
+    """Which terms the fused step computes (bits FRICTIONAL..CURVED)."""
+
+    __slots__ = ("bits",)
+
+    def __init__(self, bits: int) -> None:
+        self.bits = int(bits)
+
+    @classmethod
+    def of(cls, *, frictional: bool, rotate: bool, damped: bool, track: bool,
+           mass_dashpot: bool = False, curved: bool = False) -> StepPlan:  # fmt: skip
+        """The key of these terms."""
+        flags = (frictional, rotate, damped, track, mass_dashpot, curved)
+        bits = (FRICTIONAL, ROTATE, DAMPED, TRACK, MASS_DASHPOT, CURVED)
+        return cls(sum(b for b, f in zip(bits, flags, strict=True) if f))
+
+    def __repr__(self) -> str:
+        on = [name for bit, name in _NAMES.items() if self.bits & bit]
+        return f"StepPlan({' + '.join(on) or 'normal springs only'})"
+
+
+class StepPlanType(types.Dummy):
+    """numba type of a :class:`StepPlan`: the bits are part of the type, not of the value."""
+
+    def __init__(self, bits: int) -> None:
+        self.bits = int(bits)
+        super().__init__(name=f"StepPlan({self.bits})")
+
+
+@typeof_impl.register(StepPlan)
+def _typeof_step_plan(val: StepPlan, c: Any) -> StepPlanType:
+    return StepPlanType(val.bits)
+
+
+register_model(StepPlanType)(models.OpaqueModel)
+
+
+@unbox(StepPlanType)
+def _unbox_step_plan(typ: StepPlanType, obj: Any, c: Any) -> NativeValue:
+    return NativeValue(c.context.get_dummy_value())  # all it holds is in its type
+
+
+def term_on(plan: StepPlan, bit: int) -> bool:
+    """Whether ``plan`` has term ``bit``; in a kernel, a constant of the compiled code."""
+    return bool(plan.bits & bit)
+
+
+@overload(term_on)
+def _term_on(plan, bit):  # type: ignore[no-untyped-def]
+    if isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral):
+        on = bool(plan.bits & bit.literal_value)
+        return lambda plan, bit: on
+    return None
