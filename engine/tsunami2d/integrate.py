@@ -193,7 +193,7 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
             j = pair_j[xk[q]]
             tsum[j, 0] -= cf[q, 0]
             tsum[j, 1] -= cf[q, 1]
-            if frictional:
+            if frictional and rotate:
                 tsum[j, 2] += r[j] * cf[q, 2]
             if dash:
                 dsum[j, 0] -= cf[q, 4]
@@ -235,7 +235,7 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
                 if j < hi:  # the second disc's share (a later chunk's was taken above)
                     tsum[j, 0] -= fxk
                     tsum[j, 1] -= fyk
-                    if frictional:
+                    if frictional and rotate:
                         tsum[j, 2] += r[j] * fs
                     if dash:
                         dsum[j, 0] -= dxk
@@ -243,7 +243,8 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
                         dsum[j, 2] += r[j] * fds
                 fxi += fxk
                 fyi += fyk
-                tqi += ri * fs
+                if rotate:  # torques are only read to turn the discs
+                    tqi += ri * fs
                 if dash:
                     dxi += dxk
                     dyi += dyk
@@ -253,17 +254,19 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
             for k in range(estart[i], estart[i + 1]):
                 fxi += ecf[k, 0]
                 fyi += ecf[k, 1]
-                tqi += ecf[k, 2]
+                if rotate:
+                    tqi += ecf[k, 2]
                 if dash:
                     dxi += ecf[k, 3]
                     dyi += ecf[k, 4]
                     dti += ecf[k, 5]
             fxi = fxi + tsum[i, 0]
             fyi = fyi + tsum[i, 1]
-            tqi = tqi + tsum[i, 2]
             tsum[i, 0] = 0.0  # ready for the next step
             tsum[i, 1] = 0.0
-            tsum[i, 2] = 0.0
+            if rotate:
+                tqi = tqi + tsum[i, 2]
+                tsum[i, 2] = 0.0
             if dash:
                 dxi = dxi + dsum[i, 0]
                 dyi = dyi + dsum[i, 1]
