@@ -7,7 +7,9 @@ bed (benchmarks/vs_lammps.py), then the whole step, in microseconds per step.
 Passes (integrate.run_steps): ``cross`` (pairs between chunks, serial), ``elements`` (disc-element
 contacts), ``sweep`` (integrate.scan_step: pair forces, kick, drift), and ``step`` (Stepper.advance,
 list rebuilds included). Each pass is called in a compiled loop with the state frozen (no drift),
-so its figure excludes Python call overhead. Best of 3. Run it alone: it is a wall-clock figure.
+so its figure excludes Python call overhead; ``+ drift`` is the sweep moving the discs, as in a
+step, and ``all three`` the three passes in a step's order. Best of 3. Run it alone: it is a
+wall-clock figure.
 """
 
 from __future__ import annotations
@@ -43,19 +45,20 @@ def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, fricti
     row_start, pair_j, hist, estart, eelem, corners, ecen, evel, eom, emat, ehist = st[13:24]
     efx, efy, eqx, eqy, vxp, vyp, omp, xr, yr, diss, work = st[24:]
     for _ in range(reps):
-        if which == 0:
-            integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, law, 1.0, dt,
-                                  frictional, True, False, False, True, hist, cf)  # fmt: skip
-        elif which == 1:
-            contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem,
-                                      corners, ecen, evel, eom, emat, law, 1.0, dt, frictional,
-                                      True, False, False, False, True, ehist, efx, efy, eqx, eqy,
-                                      diss, work, ecf)  # fmt: skip
-        else:
+        if which == 0 or which == 4:
+            integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, law,
+                                  1.0, dt, frictional, True, False, False, True, hist,
+                                  cf)  # fmt: skip
+        if which == 1 or which == 4:
+            contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart,
+                                      eelem, corners, ecen, evel, eom, emat, law, 1.0, dt,
+                                      frictional, True, False, False, False, True, ehist, efx,
+                                      efy, eqx, eqy, diss, work, ecf)  # fmt: skip
+        if which >= 2:
             integrate.scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx,
                                 vy, om, r, inv_m, inv_i, mat, free, kax, kay, row_start, pair_j,
                                 hist, tsum, dsum, estart, law, 1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0,
-                                plan, False, False, vxp, vyp, omp, xr, yr, diss, work,
+                                plan, which >= 3, False, vxp, vyp, omp, xr, yr, diss, work,
                                 disp2)  # fmt: skip
 
 
@@ -87,12 +90,33 @@ def main() -> None:
     print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
           f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "
           f"{edisc.size} discs with element candidates")  # fmt: skip
-    for which, name in ((0, "cross"), (1, "elements"), (2, "sweep")):
-        _loop(2, which, *args)
-        best = min(_timed(lambda w=which: _loop(reps, w, *args)) for _ in range(3)) / reps
+    state = (s.x, s.y, s.th, s.vx, s.vy, s.om, s.hist, s.ehist, tsum)
+    for which, name in (
+        (0, "cross"),
+        (1, "elements"),
+        (2, "sweep"),
+        (3, "+ drift"),
+        (4, "all three"),
+    ):
+        # The drifting rows move the discs on frozen lists: each timed call starts from, and
+        # is put back to, the same state, so no row (nor the step after) runs on stale lists.
+        saved = [a.copy() for a in state]
+        _restored(lambda w=which: _loop(2, w, *args), state, saved)
+        best = (
+            min(_restored(lambda w=which: _loop(reps, w, *args), state, saved) for _ in range(3))
+            / reps
+        )
         print(f"  {name:9s} {best * 1e6:10.1f} us/step")
     best = min(_timed(lambda: vl.advance(s, reps)) for _ in range(3)) / reps
     print(f"  {'step':9s} {best * 1e6:10.1f} us/step  ({s.n / best / 1e6:.2f} Mps/s)")
+
+
+def _restored(f: object, state: tuple[np.ndarray, ...], saved: list[np.ndarray]) -> float:
+    """Wall time of f(), the state put back afterwards."""
+    t = _timed(f)
+    for a, b in zip(state, saved, strict=True):
+        a[:] = b
+    return t
 
 
 def _timed(f: object) -> float:
