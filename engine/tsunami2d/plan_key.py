@@ -20,8 +20,8 @@ from typing import Any
 from numba.core import types
 from numba.extending import (
     NativeValue,
+    intrinsic,
     models,
-    overload,
     register_model,
     typeof_impl,
     unbox,
@@ -89,14 +89,17 @@ def _unbox_step_plan(typ: StepPlanType, obj: Any, c: Any) -> NativeValue:
     return NativeValue(c.context.get_dummy_value())  # all it holds is in its type
 
 
-def term_on(plan: StepPlan, bit: int) -> bool:
-    """Whether ``plan`` has term ``bit``; in a kernel, a constant of the compiled code."""
-    return bool(plan.bits & bit)
+@intrinsic
+def term_on(typingctx: Any, plan: Any, bit: Any) -> Any:
+    """Whether ``plan`` has term ``bit`` (a module constant such as FRICTIONAL), in a kernel:
+    a constant of the compiled code, so the branches of a term that is off are dropped. (An
+    intrinsic: as an @overload returning a constant, the same thing added 10-15 s to a cold
+    compile of the seed case.)"""
+    if not (isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral)):
+        return None
+    on = bool(plan.bits & bit.literal_value)
 
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return context.get_constant(types.boolean, on)
 
-@overload(term_on)
-def _term_on(plan, bit):  # type: ignore[no-untyped-def]
-    if isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral):
-        on = bool(plan.bits & bit.literal_value)
-        return lambda plan, bit: on
-    return None
+    return types.boolean(plan, bit), codegen
