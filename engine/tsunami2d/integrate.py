@@ -30,6 +30,8 @@ from .contacts import FASTMATH
 from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+# The fused pass, compiled per plan inside the (cached) step loop that calls it.
+_PARALLEL_JIT: Any = {"parallel": True, "nogil": True, "fastmath": FASTMATH}
 
 
 @nb.njit(inline="always", **_JIT)
@@ -173,7 +175,7 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
     raise NotImplementedError("a kernel: called from compiled code (integrate.run_steps)")
 
 
-@overload(scan_step, jit_options={"parallel": True, **_JIT})
+@overload(scan_step, jit_options=_PARALLEL_JIT)
 def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
                         inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
                         estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift,

@@ -3,14 +3,15 @@
 :mod:`tsunami2d.physics_plan` decides which terms a scene switches on. The fused step
 (:func:`tsunami2d.integrate.scan_step`) is then compiled for exactly those terms: a
 :class:`StepPlan` is passed to the kernels, its numba type is ``StepPlan(bits)``, so numba
-compiles (and caches on disk) one specialisation per set of terms, and
-``term_on(plan, FRICTIONAL)`` is a compile-time constant inside it. A term that is off is not
-in the machine code at all: as run-time flags, the branches of the terms that were off cost
-10 % of the step (benchmarks/step_profile.py). Each plan met costs one compile of the fused
-pass, once per machine (the cache keeps it).
+compiles (and caches on disk, inside the step loop) one implementation per set of terms, whose
+flags are constants of its closure: the branches of a term that is off are pruned before
+typing and are not in the machine code at all. As run-time flags, those branches cost 10-17 %
+of the step on 1 thread and 27 % on 2 (benchmarks/step_profile.py, 1e5-disc bed). Each plan met
+costs one compile of the fused pass, once per machine.
 
-(A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
-call from Python then re-entered the compiler to find the literal version: 84 ms a call.)
+(Tried and dropped: a plain int made literal with ``numba.literally`` re-entered the compiler
+at every call from Python, 84 ms a call; the flags as constants produced inside the kernel by
+an intrinsic or an overload were folded only by LLVM, and a cold compile took 10 s longer.)
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from typing import Any
 from numba.core import types
 from numba.extending import (
     NativeValue,
-    intrinsic,
     models,
     register_model,
     typeof_impl,
@@ -87,19 +87,3 @@ register_model(StepPlanType)(models.OpaqueModel)
 @unbox(StepPlanType)
 def _unbox_step_plan(typ: StepPlanType, obj: Any, c: Any) -> NativeValue:
     return NativeValue(c.context.get_dummy_value())  # all it holds is in its type
-
-
-@intrinsic
-def term_on(typingctx: Any, plan: Any, bit: Any) -> Any:
-    """Whether ``plan`` has term ``bit`` (a module constant such as FRICTIONAL), in a kernel:
-    a constant of the compiled code, so the branches of a term that is off are dropped. (An
-    intrinsic: as an @overload returning a constant, the same thing added 10-15 s to a cold
-    compile of the seed case.)"""
-    if not (isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral)):
-        return None
-    on = bool(plan.bits & bit.literal_value)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return context.get_constant(types.boolean, on)
-
-    return types.boolean(plan, bit), codegen
