@@ -3,15 +3,18 @@
 :mod:`tsunami2d.physics_plan` decides which terms a scene switches on. The fused step
 (:func:`tsunami2d.integrate.scan_step`) is then compiled for exactly those terms: a
 :class:`StepPlan` is passed to the kernels, its numba type is ``StepPlan(bits)``, so numba
-compiles (and caches on disk, inside the step loop) one implementation per set of terms, whose
-flags are constants of its closure: the branches of a term that is off are pruned before
-typing and are not in the machine code at all. As run-time flags, those branches cost 10-17 %
-of the step on 1 thread and 27 % on 2 (benchmarks/step_profile.py, 1e5-disc bed). Each plan met
-costs one compile of the fused pass, once per machine.
+compiles (and caches on disk) one specialisation per set of terms, and
+``term_on(plan, FRICTIONAL)`` is a compile-time constant inside it. A term that is off is not
+in the machine code at all: as run-time flags, the branches of the terms that were off cost
+10 % of the step (benchmarks/step_profile.py). Each plan met costs one compile of the fused
+pass, once per machine (the cache keeps it).
 
-(Tried and dropped: a plain int made literal with ``numba.literally`` re-entered the compiler
-at every call from Python, 84 ms a call; the flags as constants produced inside the kernel by
-an intrinsic or an overload were folded only by LLVM, and a cold compile took 10 s longer.)
+(A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
+call from Python then re-entered the compiler to find the literal version: 84 ms a call. The
+flags as constants of an overload's closure are pruned before typing and compile the seed case
+in 18.7 s instead of 30-33 s, but the parallel loop hoists them out of its body, they reach the
+threads as run-time arguments, and the step was as slow as with run-time flags: 5.33-5.37 ms
+against 4.71-5.02 ms here, 1e5 bed, 1 thread. ``term_on`` is decoded inside the loop body.)
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from numba.core import types
 from numba.extending import (
     NativeValue,
     models,
+    overload,
     register_model,
     typeof_impl,
     unbox,
@@ -87,3 +91,16 @@ register_model(StepPlanType)(models.OpaqueModel)
 @unbox(StepPlanType)
 def _unbox_step_plan(typ: StepPlanType, obj: Any, c: Any) -> NativeValue:
     return NativeValue(c.context.get_dummy_value())  # all it holds is in its type
+
+
+def term_on(plan: StepPlan, bit: int) -> bool:
+    """Whether ``plan`` has term ``bit``; in a kernel, a constant of the compiled code."""
+    return bool(plan.bits & bit)
+
+
+@overload(term_on)
+def _term_on(plan, bit):  # type: ignore[no-untyped-def]
+    if isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral):
+        on = bool(plan.bits & bit.literal_value)
+        return lambda plan, bit: on
+    return None
