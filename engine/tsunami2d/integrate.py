@@ -20,15 +20,18 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
 from . import (
     _jit,  # noqa: F401  (sets the kernel cache before any kernel is defined)
     contacts,
 )
 from .contacts import FASTMATH
-from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, term_on
+from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType, term_on
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
+# The fused pass, compiled per plan inside the (cached) step loop that calls it.
+_PARALLEL_JIT: Any = {"parallel": True, "nogil": True, "fastmath": FASTMATH}
 
 
 @nb.njit(inline="always", **_JIT)
@@ -145,7 +148,6 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
         cf[q, 7] = 1.0 if touch else 0.0
 
 
-@nb.njit(parallel=True, **_JIT)
 def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
               inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
               thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev, vxp, vyp,
@@ -170,116 +172,143 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
 
     ``plan`` (:class:`tsunami2d.plan_key.StepPlan`) says which terms are on: the pass is
     compiled once per plan, without the code of the terms that are off."""
-    law, env_n, env_sig, env_tau = laws
-    h = 0.5 * alpha_g * dt
-    coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
-    for c in nb.prange(bounds.size - 1):
-        # Decoded inside the parallel body: a value from outside it would reach the threads'
-        # code as a run-time argument, and the terms that are off would be compiled in again.
-        frictional = term_on(plan, FRICTIONAL)
-        rotate = term_on(plan, ROTATE)
-        damped = term_on(plan, DAMPED)
-        track = term_on(plan, TRACK)
-        mass_dashpot = term_on(plan, MASS_DASHPOT)
-        curved = term_on(plan, CURVED)
-        dash = track and damped
-        flags = (rotate, drift, save_prev, track, dash)
-        lo = bounds[c]
-        hi = bounds[c + 1]
-        for m in range(instart[c], instart[c + 1]):
-            q = inc[m]
-            if cf[q, 7] == 0.0:
-                continue  # not touching: adds nothing
-            j = pair_j[xk[q]]
-            tsum[j, 0] -= cf[q, 0]
-            tsum[j, 1] -= cf[q, 1]
-            if frictional and rotate:
-                tsum[j, 2] += r[j] * cf[q, 2]
-            if dash:
-                dsum[j, 0] -= cf[q, 4]
-                dsum[j, 1] -= cf[q, 5]
-                dsum[j, 2] += r[j] * cf[q, 6]
-        p = xstart[c]
-        dmax = 0.0
-        for i in range(lo, hi):
-            ri = r[i]
-            fxi = 0.0
-            fyi = 0.0
-            tqi = 0.0
-            di = 0.0
-            dxi = 0.0
-            dyi = 0.0
-            dti = 0.0
-            for k in range(row_start[i], row_start[i + 1]):
-                j = pair_j[k]
-                if j >= hi:
-                    touch = cf[p, 7] != 0.0
-                    fxk = cf[p, 0]
-                    fyk = cf[p, 1]
-                    fs = cf[p, 2]
-                    lost = cf[p, 3]
-                    dxk = cf[p, 4]
-                    dyk = cf[p, 5]
-                    fds = cf[p, 6]
-                    p += 1
-                else:
-                    touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
-                        k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                        thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
-                        hist,
-                    )  # fmt: skip
-                if track:
-                    di += lost
-                if not touch:
-                    continue
-                if j < hi:  # the second disc's share (a later chunk's was taken above)
-                    tsum[j, 0] -= fxk
-                    tsum[j, 1] -= fyk
-                    if frictional and rotate:
-                        tsum[j, 2] += r[j] * fs
-                    if dash:
-                        dsum[j, 0] -= dxk
-                        dsum[j, 1] -= dyk
-                        dsum[j, 2] += r[j] * fds
-                fxi += fxk
-                fyi += fyk
-                if rotate:  # torques are only read to turn the discs
-                    tqi += ri * fs
-                if dash:
-                    dxi += dxk
-                    dyi += dyk
-                    dti += ri * fds
-            if track:
-                diss[i] += di
-            for k in range(estart[i], estart[i + 1]):
-                fxi += ecf[k, 0]
-                fyi += ecf[k, 1]
-                if rotate:
-                    tqi += ecf[k, 2]
-                if dash:
-                    dxi += ecf[k, 3]
-                    dyi += ecf[k, 4]
-                    dti += ecf[k, 5]
-            fxi = fxi + tsum[i, 0]
-            fyi = fyi + tsum[i, 1]
-            tsum[i, 0] = 0.0  # ready for the next step
-            tsum[i, 1] = 0.0
-            if rotate:
-                tqi = tqi + tsum[i, 2]
-                tsum[i, 2] = 0.0
-            if dash:
-                dxi = dxi + dsum[i, 0]
-                dyi = dyi + dsum[i, 1]
-                dti = dti + dsum[i, 2]
-                dsum[i, 0] = 0.0
-                dsum[i, 1] = 0.0
-                dsum[i, 2] = 0.0
-            d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, free,
-                       kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
-                       flags)  # fmt: skip
-            if d2 > dmax:
-                dmax = d2
-        out_disp2[c] = dmax
+    raise NotImplementedError("a kernel: called from compiled code (integrate.run_steps)")
+
+
+@overload(scan_step, jit_options=_PARALLEL_JIT)
+def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
+                        inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
+                        estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift,
+                        save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+    # The plan's terms twice over: as constants of this closure for the pass's own branches,
+    # pruned before typing (a cold compile of the seed case 23.5 s against 30-33 s without),
+    # and decoded by term_on inside the parallel body for the inlined laws and kick (the
+    # closure's constants reach the threads' code as run-time arguments: the parallel loop
+    # hoists them out of its body, and the step was then as slow as with run-time flags).
+    if not isinstance(plan, StepPlanType):
+        return None
+    # For the pass's own branches: pruned before typing.
+    k_frictional = bool(plan.bits & FRICTIONAL)
+    k_rotate = bool(plan.bits & ROTATE)
+    k_track = bool(plan.bits & TRACK)
+    k_dash = k_track and bool(plan.bits & DAMPED)
+
+    def impl(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
+             inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
+             thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev, vxp, vyp,
+             omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+        law, env_n, env_sig, env_tau = laws
+        h = 0.5 * alpha_g * dt
+        coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
+        for c in nb.prange(bounds.size - 1):
+            # For the inlined laws and kick: constants inside the threads' code (the
+            # closure's would be hoisted out of the parallel body as run-time arguments).
+            frictional = term_on(plan, FRICTIONAL)
+            rotate = term_on(plan, ROTATE)
+            damped = term_on(plan, DAMPED)
+            track = term_on(plan, TRACK)
+            mass_dashpot = term_on(plan, MASS_DASHPOT)
+            curved = term_on(plan, CURVED)
+            dash = track and damped
+            flags = (rotate, drift, save_prev, track, dash)
+            lo = bounds[c]
+            hi = bounds[c + 1]
+            for m in range(instart[c], instart[c + 1]):
+                q = inc[m]
+                if cf[q, 7] == 0.0:
+                    continue  # not touching: adds nothing
+                j = pair_j[xk[q]]
+                tsum[j, 0] -= cf[q, 0]
+                tsum[j, 1] -= cf[q, 1]
+                if k_frictional and k_rotate:
+                    tsum[j, 2] += r[j] * cf[q, 2]
+                if k_dash:
+                    dsum[j, 0] -= cf[q, 4]
+                    dsum[j, 1] -= cf[q, 5]
+                    dsum[j, 2] += r[j] * cf[q, 6]
+            p = xstart[c]
+            dmax = 0.0
+            for i in range(lo, hi):
+                ri = r[i]
+                fxi = 0.0
+                fyi = 0.0
+                tqi = 0.0
+                di = 0.0
+                dxi = 0.0
+                dyi = 0.0
+                dti = 0.0
+                for k in range(row_start[i], row_start[i + 1]):
+                    j = pair_j[k]
+                    if j >= hi:
+                        touch = cf[p, 7] != 0.0
+                        fxk = cf[p, 0]
+                        fyk = cf[p, 1]
+                        fs = cf[p, 2]
+                        lost = cf[p, 3]
+                        dxk = cf[p, 4]
+                        dyk = cf[p, 5]
+                        fds = cf[p, 6]
+                        p += 1
+                    else:
+                        touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
+                            k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                            thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
+                            hist,
+                        )  # fmt: skip
+                    if k_track:
+                        di += lost
+                    if not touch:
+                        continue
+                    if j < hi:  # the second disc's share (a later chunk's was taken above)
+                        tsum[j, 0] -= fxk
+                        tsum[j, 1] -= fyk
+                        if k_frictional and k_rotate:
+                            tsum[j, 2] += r[j] * fs
+                        if k_dash:
+                            dsum[j, 0] -= dxk
+                            dsum[j, 1] -= dyk
+                            dsum[j, 2] += r[j] * fds
+                    fxi += fxk
+                    fyi += fyk
+                    if k_rotate:  # torques are only read to turn the discs
+                        tqi += ri * fs
+                    if k_dash:
+                        dxi += dxk
+                        dyi += dyk
+                        dti += ri * fds
+                if k_track:
+                    diss[i] += di
+                for k in range(estart[i], estart[i + 1]):
+                    fxi += ecf[k, 0]
+                    fyi += ecf[k, 1]
+                    if k_rotate:
+                        tqi += ecf[k, 2]
+                    if k_dash:
+                        dxi += ecf[k, 3]
+                        dyi += ecf[k, 4]
+                        dti += ecf[k, 5]
+                fxi = fxi + tsum[i, 0]
+                fyi = fyi + tsum[i, 1]
+                tsum[i, 0] = 0.0  # ready for the next step
+                tsum[i, 1] = 0.0
+                if k_rotate:
+                    tqi = tqi + tsum[i, 2]
+                    tsum[i, 2] = 0.0
+                if k_dash:
+                    dxi = dxi + dsum[i, 0]
+                    dyi = dyi + dsum[i, 1]
+                    dti = dti + dsum[i, 2]
+                    dsum[i, 0] = 0.0
+                    dsum[i, 1] = 0.0
+                    dsum[i, 2] = 0.0
+                d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i,
+                           free, kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
+                           flags)  # fmt: skip
+                if d2 > dmax:
+                    dmax = d2
+            out_disp2[c] = dmax
+
+    return impl
 
 
 @nb.njit(parallel=True, **_JIT)

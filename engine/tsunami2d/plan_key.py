@@ -11,10 +11,8 @@ pass, once per machine (the cache keeps it).
 
 (A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
 call from Python then re-entered the compiler to find the literal version: 84 ms a call. The
-flags as constants of an overload's closure are pruned before typing and compile the seed case
-in 18.7 s instead of 30-33 s, but the parallel loop hoists them out of its body, they reach the
-threads as run-time arguments, and the step was as slow as with run-time flags: 5.33-5.37 ms
-against 4.71-5.02 ms here, 1e5 bed, 1 thread. ``term_on`` is decoded inside the loop body.)
+fused pass also takes the terms as constants of an overload's closure, pruned before typing,
+which shortens its cold compile; see :func:`tsunami2d.integrate._scan_step_for_plan`.)
 """
 
 from __future__ import annotations
