@@ -121,6 +121,7 @@ class Stepper:
         self.kinematics_on = False
         self.t0_step = 0
         self.t = model.tables
+        self.curved = bool(np.any(self.t.env_n > 0))  # some pair has a curved envelope
         self.frictional = plan["disc_disc_shear"]
         self.frictional_e = plan["disc_element_shear"]
         self.rotate = plan["rotation"]
@@ -301,7 +302,7 @@ class Stepper:
         # The fused pass is compiled for exactly the terms this plan and phase switch on.
         plan = StepPlan.of(frictional=self.frictional, rotate=self.rotate, damped=p.damped,
                            track=self.track, mass_dashpot=self.mass_dashpot,
-                           curved=bool(np.any(self.t.env_n > 0)))  # fmt: skip
+                           curved=self.curved)  # fmt: skip
         remaining = nsteps
         while remaining > 0:
             done, self.drift_pending, stale = integrate.run_steps(
