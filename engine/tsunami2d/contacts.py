@@ -165,8 +165,13 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     fds t, the spring force minus the force applied (cn vn and cs vt, or kn overlap when the
     normal force is clipped at zero: the dashpot then cancels the spring and takes the energy
     it gives up)."""
+    # Unsigned indices: numba then skips the negative-index wraparound on every array access
+    # (about a quarter of a frictionless pair's instructions).
+    i = np.uint64(i)
+    j = np.uint64(j)
+    k = np.uint64(k)
     ri = r[i]
-    mi = mat[i]
+    mi = np.uint64(mat[i])
     dx = x[j] - x[i]
     dy = y[j] - y[i]
     rj = r[j]
@@ -176,14 +181,14 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
         lost = 0.0
         if frictional:
             if track and hist[k] != 0.0:
-                lost = unloaded(hist[k], law[mi, mat[j], KS])
+                lost = unloaded(hist[k], law[mi, np.uint64(mat[j]), KS])
             hist[k] = 0.0  # contact lost: the shear spring is unloaded
         return False, 0.0, 0.0, 0.0, lost, 0.0, 0.0, 0.0
     d = math.sqrt(d2)
     nx = dx / d
     ny = dy / d
     overlap = rsum - d
-    mj = mat[j]
+    mj = np.uint64(mat[j])
     kn = law[mi, mj, KN]
     rvx = vx[j] - vx[i]
     rvy = vy[j] - vy[i]

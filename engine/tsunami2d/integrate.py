@@ -54,6 +54,7 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
     arguments (an outlined call, every array passed as its parts, cost more than the kick)."""
     gx, gy, g, dt, alpha_g, alpha_loc, c0, c1 = coef
     rotate, drift, save_prev, track, dash = flags
+    i = np.uint64(i)  # unsigned: no negative-index wraparound on each array access
     if free[i] == 0:
         return 0.0
     if save_prev:
@@ -228,7 +229,10 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                     dsum[j, 2] += r[j] * cf[q, 6]
             p = xstart[c]
             dmax = 0.0
-            for i in range(lo, hi):
+            # Unsigned disc and pair indices: numba then skips the negative-index wraparound
+            # on each array access (a sixth of a frictional step's time).
+            hi_u = np.uint64(hi)
+            for i in range(np.uint64(lo), hi_u):
                 ri = r[i]
                 fxi = 0.0
                 fyi = 0.0
@@ -237,9 +241,9 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                 dxi = 0.0
                 dyi = 0.0
                 dti = 0.0
-                for k in range(row_start[i], row_start[i + 1]):
-                    j = pair_j[k]
-                    if j >= hi:
+                for k in range(np.uint64(row_start[i]), np.uint64(row_start[i + 1])):
+                    j = np.uint64(pair_j[k])
+                    if j >= hi_u:
                         touch = cf[p, 7] != 0.0
                         fxk = cf[p, 0]
                         fyk = cf[p, 1]
@@ -259,7 +263,7 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                         di += lost
                     if not touch:
                         continue
-                    if j < hi:  # the second disc's share (a later chunk's was taken above)
+                    if j < hi_u:  # the second disc's share (a later chunk's was taken above)
                         tsum[j, 0] -= fxk
                         tsum[j, 1] -= fyk
                         if k_frictional and k_rotate:
