@@ -323,24 +323,25 @@ def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corn
     work is booked); the disc's share is booked by the kick with its mean velocity."""
     law, env_n, env_sig, env_tau = laws
     for m in nb.prange(edisc.size):
-        i = edisc[m]
+        # Unsigned indices: no negative-index wraparound on each array access.
+        i = np.uint64(edisc[m])
         ri = r[i]
-        mi = mat[i]
-        for k in range(estart[i], estart[i + 1]):
+        mi = np.uint64(mat[i])
+        for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
             for col in range(ELEMENT_COLUMNS):
                 ecf[k, col] = 0.0
-            e = eelem[k]
+            e = np.uint64(eelem[k])
             dist, nx, ny, qx, qy = closest_on_quad(x[i], y[i], corners[e])
             overlap = ri - dist
             if overlap <= 0.0:
                 if track and frictional and ehist[k] != 0.0:
-                    diss[i] += unloaded(ehist[k], law[mi, emat[e], KS])
+                    diss[i] += unloaded(ehist[k], law[mi, np.uint64(emat[e]), KS])
                 ehist[k] = 0.0
                 if store:
                     efx[k] = 0.0
                     efy[k] = 0.0
                 continue
-            me = emat[e]
+            me = np.uint64(emat[e])
             kn = law[mi, me, KN]
             # Element velocity at the contact point (rigid motion about its centre).
             wvx = evel[e, 0] - eom[e] * (qy - ecen[e, 1])

@@ -115,7 +115,8 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
         return 0.0
     x[i] += vx[i] * dt
     y[i] += vy[i] * dt
-    th[i] += om[i] * dt
+    if rotate:  # otherwise om stays 0
+        th[i] += om[i] * dt
     ddx = x[i] - x_ref[i]
     ddy = y[i] - y_ref[i]
     return ddx * ddx + ddy * ddy

@@ -96,7 +96,8 @@ def _pairs_pass(
 ):
     # One routine for both passes keeps the count and the fill consistent by construction.
     n = x.size
-    for i in nb.prange(n):
+    for i_ in nb.prange(n):
+        i = np.uint64(i_)  # unsigned indices: no negative-index wraparound on each access
         cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
         cy = min(max(int((y[i] - y0) / size), 0), ny - 1)
         k = row_start[i] if fill else 0
@@ -109,8 +110,8 @@ def _pairs_pass(
                 if gx < 0 or gx >= nx:
                     continue
                 c = gy * nx + gx
-                for m in range(cell_start[c], cell_start[c + 1]):
-                    j = members[m]
+                for m in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
+                    j = np.uint64(members[m])
                     if j <= i:
                         continue
                     dx = x[j] - x[i]
