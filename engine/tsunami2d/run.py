@@ -301,7 +301,7 @@ def simulate(
     model = build_model(si, progress=progress, wall0=wall0)
     dt, dtc = time_step(si, model)
     rc = si.run
-    s = Stepper(model, plan, dt)
+    s = Stepper(model, plan, dt, skin=rc.skin_factor * float(model.r.max()))
     domain = _domain(si, model)
     writer = None
     if out is not None:

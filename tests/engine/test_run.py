@@ -305,6 +305,29 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
     assert results[0] == results[1]
 
 
+def test_the_skin_changes_the_cost_not_the_physics() -> None:
+    """``run.skin_factor`` is numerical: the collapsing box over its first 0.05 s (500 steps)
+    gives the same floor impulse, run-up and energy books with skins 0.3 and 1.0 x the largest
+    radius, to 1e-9 relative (measured: 2e-14, the roundoff of summing forces in another
+    order; a pair the lists missed would change forces at order one), while the larger skin
+    rebuilds the lists less often. (Later the collapse is chaotic: at 0.2 s the floor impulse
+    of the two runs differs by 4 %; docs/seed-case.md.)"""
+    runs = []
+    for factor in (0.3, 1.0):
+        scene = box(**BOX["outputs"])
+        scene["run"] = {**scene["run"], "duration": 0.05, "skin_factor": factor}
+        runs.append(tsunami2d.simulate(scene))
+    small, large = runs
+    assert large.rebuilds < small.rebuilds
+    for rec, key in (
+        ("walls/floor", "impulse_normal"),
+        ("runup/right", "max_elevation"),
+        ("energy", "final_total"),
+    ):
+        a, b = small.recorders[rec][key], large.recorders[rec][key]
+        assert b == pytest.approx(a, rel=1e-9, abs=1e-12), (rec, key)
+
+
 def test_time_step_above_the_critical_one_is_refused(tmp_path: pathlib.Path) -> None:
     """A fixed step 10x the critical one is refused before anything runs or is written: a
     ValidationError at run.time_step that gives the limit and the fix (the watchdog's side,

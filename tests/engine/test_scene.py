@@ -55,6 +55,12 @@ def test_negative_fill_radius_names_radius() -> None:
     assert [e["loc"] for e in errs] == [("bodies", 0, "fill", "radius")]
 
 
+@pytest.mark.parametrize("factor", [0.0, -0.3, 2.5])
+def test_skin_factor_out_of_range_names_it(factor: float) -> None:
+    errs = errors_of(lambda d: d["run"].__setitem__("skin_factor", factor))
+    assert [e["loc"] for e in errs] == [("run", "skin_factor")]
+
+
 def test_negative_disc_radius_is_refused() -> None:
     def change(d: dict[str, Any]) -> None:
         del d["bodies"][0]["fill"]

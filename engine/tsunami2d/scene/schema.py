@@ -260,6 +260,15 @@ class RunControl(_Model):
     safety_factor: Annotated[float, Field(gt=0, le=1)] = Field(
         0.2, description="Time step as a fraction of the critical time step sqrt(m/k)."
     )
+    skin_factor: Annotated[float, Field(gt=0, le=2)] = Field(
+        0.3,
+        description="Skin of the neighbour (Verlet) lists as a multiple of the largest disc "
+        "radius. A numerical setting: every touching pair is listed with any skin; a larger "
+        "skin rebuilds the lists less often but lists more pairs (faster for violent scenes, "
+        "slower for slow ones). It also changes the order in which forces are summed, so a "
+        "chaotic flow's figures differ at roundoff level and that difference grows "
+        "(benchmarks/skin_sensitivity.py, docs/seed-case.md).",
+    )
     accuracy: Literal["draft", "standard", "fine"] | None = Field(
         None,
         description="Accuracy preset (docs/accuracy.md): sets what the scene leaves out -- the "
