@@ -92,14 +92,19 @@ def cell_order(x: F64, y: F64, grid: Grid) -> tuple[I64, I64]:
 
 @nb.njit(parallel=True, **_JIT)
 def _pairs_pass(
-    x, y, r, cell_start, members, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill
-):
+    x, y, r, cell_start, members, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill,
+    in_cell_order,
+):  # fmt: skip
     # One routine for both passes keeps the count and the fill consistent by construction.
+    # With the discs in cell order (members[m] = m), a cell before disc i's own holds only
+    # discs j < i, and so do its own cell's first members: they are not visited (the list is
+    # the same, in the same order; the pass does about half the work).
     n = x.size
     for i_ in nb.prange(n):
         i = np.uint64(i_)  # unsigned indices: no negative-index wraparound on each access
         cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
         cy = min(max(int((y[i] - y0) / size), 0), ny - 1)
+        own = cy * nx + cx
         k = row_start[i] if fill else 0
         for ddy in range(-1, 2):
             gy = cy + ddy
@@ -110,7 +115,13 @@ def _pairs_pass(
                 if gx < 0 or gx >= nx:
                     continue
                 c = gy * nx + gx
-                for m in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
+                m0 = cell_start[c]
+                if in_cell_order:
+                    if c < own:
+                        continue
+                    if c == own:
+                        m0 = max(m0, i_ + 1)
+                for m in range(np.uint64(m0), np.uint64(cell_start[c + 1])):
                     j = np.uint64(members[m])
                     if j <= i:
                         continue
@@ -146,6 +157,7 @@ def build_pairs(
     not permuted)."""
     n = x.size
     members = np.arange(n, dtype=np.int64) if perm is None else perm
+    in_cell_order = perm is None
     counts = np.zeros(n, np.int64)
     dummy_i = np.zeros(1, np.int64)
     dummy_j = np.zeros(1, np.int32)
@@ -166,6 +178,7 @@ def build_pairs(
         dummy_i,
         dummy_j,
         False,
+        in_cell_order,
     )
     row_start = _prefix(counts)
     pair_j = np.empty(int(row_start[-1]), np.int32)
@@ -185,6 +198,7 @@ def build_pairs(
         row_start,
         pair_j,
         True,
+        in_cell_order,
     )
     return PairList(row_start, pair_j)
 
