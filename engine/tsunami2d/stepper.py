@@ -21,6 +21,10 @@ from . import contacts, integrate, neighbors
 from .model import Model
 from .physics_plan import Plan
 from .plan_key import StepPlan
+from .scene.schema import RunControl
+
+# The skin of the Verlet lists over the largest radius when none is given: the scene's default.
+DEFAULT_SKIN_FACTOR: float = RunControl.model_fields["skin_factor"].default
 
 F64 = np.ndarray
 
@@ -70,7 +74,8 @@ class Stepper:
         mass_dashpot: bool = False,
         chunks: int | None = None,
     ) -> None:
-        """``dt`` in s; ``skin`` (m) of the Verlet lists, default from the radii.
+        """``dt`` in s; ``skin`` (m) of the Verlet lists, default ``DEFAULT_SKIN_FACTOR`` x the
+        largest radius (the scene's ``run.skin_factor`` default).
         ``mass_dashpot`` reads the dashpot tables as rates gamma (1/s), c = m_eff gamma, the
         LAMMPS gran/hooke/history convention (default: fractions of critical damping).
         ``chunks``: how many contiguous chunks the step's fused pass sweeps in parallel
@@ -128,7 +133,7 @@ class Stepper:
         self.store_element_forces = plan["record_walls"]
         self.track = plan["record_energy"]
         rmax = float(self.r.max())
-        self.skin = float(skin) if skin is not None else 0.3 * rmax
+        self.skin = float(skin) if skin is not None else DEFAULT_SKIN_FACTOR * rmax
         self.cell = 2.0 * rmax + self.skin
         # One chunk per thread: the fused pass sweeps each chunk in order (integrate.scan_step);
         # results do not depend on the count.
