@@ -15,7 +15,14 @@ from pathlib import Path
 
 import numba
 
-KERNEL_MODULES = ("contacts.py", "integrate.py", "neighbors.py", "plan_key.py", "_jit.py")
+KERNEL_MODULES = (
+    "contacts.py",
+    "integrate.py",
+    "neighbors.py",
+    "plan_key.py",
+    "wall_loads.py",
+    "_jit.py",
+)
 
 
 def kernel_hash() -> str:

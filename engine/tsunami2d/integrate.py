@@ -25,6 +25,7 @@ from numba.extending import overload
 from . import (
     _jit,  # noqa: F401  (sets the kernel cache before any kernel is defined)
     contacts,
+    wall_loads,
 )
 from .contacts import FASTMATH
 from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType, term_on
@@ -414,6 +415,7 @@ def run_steps(
     kin,
     scratch,
     plan,
+    walls,
     mass_dashpot=False,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
@@ -427,7 +429,8 @@ def run_steps(
     tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS convention, see
     :mod:`tsunami2d.contacts`); by default they are damping ratios. ``plan`` is
     the :class:`tsunami2d.plan_key.StepPlan` of the same flags, for which the fused pass is
-    compiled."""
+    compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.wall_loads`: with
+    ``store``, every step's load on the recorded elements is added to them."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     bounds, xstart, xk, xown, instart, inc = chunks
     gx = 0.0
@@ -435,6 +438,7 @@ def run_steps(
     # The dashpots' books (see _kick): only when the budget is tracked and dashpots exist.
     dash = track and damped
     cf, tsum, dsum, edisc, ecf = scratch
+    wgeo, wacc, wbin, wnow = walls
     e2 = 0.0
     done = 0
     while done < nsteps:
@@ -461,6 +465,10 @@ def run_steps(
                 emat, laws, thickness, dt, frictional_e, damped, track, store, dash,
                 mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf,
             )  # fmt: skip
+        if store:
+            # Every step counts, with contacts or none: the recorder divides by the count.
+            wall_loads.accumulate_walls(edisc, estart, eelem, ecf, eqx, eqy, wgeo, wacc, wbin,
+                                        wnow)  # fmt: skip
         hold = stop_before_drift and done == nsteps - 1
         scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
                   inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,

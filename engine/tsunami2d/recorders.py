@@ -14,10 +14,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from . import wall_loads as W
 from .contacts import element_gaps
 from .design_check import design_check
 from .geometry import polygon_area
-from .results import ResultWriter
+from .results import ResultWriter, WallForces, WallPeaks
 from .scene.schema import Scene
 from .stepper import Stepper
 
@@ -197,7 +198,10 @@ def _face(corners: np.ndarray, towards: np.ndarray) -> np.ndarray:
 
 class WallRecorder:
     """Resultant force (per unit width) of all disc contacts on one element, its normal and
-    tangential parts on the loaded face, and its moment about a point."""
+    tangential parts on the loaded face, its moment about a point and the push per height bin
+    of the face: each row the mean over the steps of its sample interval (the first row, the
+    instant t = 0), with the largest loads at any step of the interval
+    (:mod:`tsunami2d.wall_loads` adds every step's load in the step loop)."""
 
     def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
         self.name = spec.element
@@ -240,6 +244,7 @@ class WallRecorder:
         self.edges = np.linspace(c[:, 1].min(), c[:, 1].max(), spec.pressure_bins + 1)
         self.ymin = float(c[:, 1].min())
         self.max_depth = 0.0
+        self.first_load = math.nan
         self.water_density = 1000.0  # kg/m^3, set by build_recorders from the water's material
         self.gravity = s.model.gravity
         self.t: list[float] = []
@@ -247,6 +252,10 @@ class WallRecorder:
         self.fnt: list[tuple[float, float]] = []
         self.m: list[float] = []
         self.p: list[np.ndarray] = []
+        # Step peaks of each interval: (time of the peak, value) of the normal push (with the
+        # moment then), of |Fx| and of |M|.
+        self.peaks: list[tuple[float, float, float, float, float, float, float]] = []
+        self._arm(s)
         self.ts = None
         if writer is not None:
             base = f"observables/walls/{self.name}"
@@ -257,66 +266,126 @@ class WallRecorder:
                 writer.time_series(
                     f"{base}/pressure", unit="N/m", value_shape=(spec.pressure_bins,)
                 ),  # fmt: skip
+                writer.time_series(f"{base}/peak_normal", unit="N/m"),
+                writer.time_series(f"{base}/moment_at_peak_normal", unit="N m/m"),
+                writer.time_series(f"{base}/peak_horizontal", unit="N/m"),
+                writer.time_series(f"{base}/peak_moment", unit="N m/m"),
             )
             writer.set_attrs(
                 base, moment_point=self.point.tolist(), face_normal=self.normal.tolist(),
-                pressure_bin_edges=self.edges.tolist(),
+                pressure_bin_edges=self.edges.tolist(), averaging="interval_mean",
             )  # fmt: skip
 
-    def sample(self, s: Stepper, t: float, step: int) -> None:
+    def _arm(self, s: Stepper) -> None:
+        """Have the step loop add this element's load every step (wall_loads)."""
+        bins = self.spec.pressure_bins
+        if s.wbin.shape[1] < bins:
+            s.wbin = np.zeros((s.wbin.shape[0], bins))
+        s.wgeo[self.e] = (1.0, self.point[0], self.point[1], self.normal[0], self.normal[1],
+                          self.ymin, (self.edges[-1] - self.ymin) / bins, bins)  # fmt: skip
+        s.wacc[self.e] = 0.0
+        s.wbin[self.e] = 0.0
+
+    def _instant(self, s: Stepper) -> tuple[float, float, float, np.ndarray]:
+        """(Fx, Fy N/m, M N m/m, push per bin N/m) of the contacts at the current instant."""
         k = np.flatnonzero(s.cand.elem == self.e)
         fx = -s.efx[k]  # on the element
         fy = -s.efy[k]
         Fx = float(fx.sum()) / self.width
         Fy = float(fy.sum()) / self.width
         M = float(np.sum((s.eqx[k] - self.point[0]) * fy - (s.eqy[k] - self.point[1]) * fx))
-        M /= self.width
         n = self.normal
-        fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
-        ft = Fx * -n[1] + Fy * n[0]
-        # Force per height bin of the face (the normal push of each contact), per unit width.
         push = -(fx * n[0] + fy * n[1]) / self.width
         p = np.histogram(s.eqy[k], bins=self.edges, weights=push)[0]
-        loaded = k[(fx != 0) | (fy != 0)]
-        if loaded.size:
-            ci = np.searchsorted(s.cand.start, loaded, side="right") - 1
+        return Fx, Fy, M / self.width, p
+
+    def _depth(self, s: Stepper) -> None:
+        """The deepest water touching the face now, above its foot (m)."""
+        k = np.flatnonzero((s.cand.elem == self.e) & ((s.efx != 0) | (s.efy != 0)))
+        if k.size:
+            ci = np.searchsorted(s.cand.start, k, side="right") - 1
             water = ci[s.role[ci] == WATER]
             if water.size:
                 top = float(np.max(s.y[water] + s.r[water])) - self.ymin
                 self.max_depth = max(self.max_depth, top)
+
+    def sample(self, s: Stepper, t: float, step: int) -> None:
+        a = s.wacc[self.e]
+        steps = int(a[W.ACC_N])
+        w = self.width
+        n = self.normal
+        if not self.t or steps == 0:
+            # The first row (or an interval of no steps): the instant itself.
+            Fx, Fy, M, p = self._instant(s)
+            fn0 = -(Fx * n[0] + Fy * n[1])
+            peaks = (t, fn0, M, t, Fx, t, M)
+            if fn0 > 0 and math.isnan(self.first_load):
+                self.first_load = t
+        else:
+            Fx, Fy, M = a[W.ACC_FX] / steps / w, a[W.ACC_FY] / steps / w, a[W.ACC_M] / steps / w
+            p = s.wbin[self.e, : self.spec.pressure_bins] / steps / w
+
+            def at(col: int) -> float:  # time of the interval's step in column col
+                return t - (steps - a[col]) * s.dt
+
+            peaks = (at(W.ACC_FN_STEP), a[W.ACC_FN_MAX] / w, a[W.ACC_M_AT_FN] / w,
+                     at(W.ACC_FX_STEP), a[W.ACC_FX_PEAK] / w, at(W.ACC_M_STEP),
+                     a[W.ACC_M_PEAK] / w)  # fmt: skip
+            if a[W.ACC_FIRST] > 0 and math.isnan(self.first_load):
+                self.first_load = at(W.ACC_FIRST)
+        self._arm(s)
+        self._depth(s)
+        fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
+        ft = Fx * -n[1] + Fy * n[0]
         self.t.append(t)
         self.f.append((Fx, Fy))
         self.fnt.append((fn, ft))
         self.m.append(M)
         self.p.append(p)
+        self.peaks.append(peaks)
         if self.ts is not None:
             self.ts[0].append(step, t, np.array([Fx, Fy]))
             self.ts[1].append(step, t, np.array([fn, ft]))
             self.ts[2].append(step, t, M)
             self.ts[3].append(step, t, p)
+            for series, (tp, value) in zip(
+                self.ts[4:], ((peaks[0], peaks[1]), (peaks[0], peaks[2]),
+                              (peaks[3], peaks[4]), (peaks[5], peaks[6])), strict=True,
+            ):  # fmt: skip
+                series.append(step - round((t - tp) / s.dt), tp, value)
+
+    def forces(self) -> WallForces:
+        """What has been recorded, as the result reader gives it."""
+        pk = np.asarray(self.peaks, float).reshape(-1, 7)
+        return WallForces(
+            time=np.asarray(self.t), force=np.asarray(self.f).reshape(-1, 2),
+            force_nt=np.asarray(self.fnt).reshape(-1, 2), moment=np.asarray(self.m),
+            moment_point=self.point, face_normal=self.normal,
+            pressure=np.asarray(self.p).reshape(len(self.t), -1),
+            pressure_bin_edges=self.edges, averaged=True,
+            peaks=WallPeaks(*(pk[:, c] for c in range(7))),
+        )  # fmt: skip
 
     def summary(self) -> dict[str, Any]:
         if not self.t:
             return {}
-        t = np.asarray(self.t)
-        fn = np.asarray(self.fnt)[:, 0]
-        fx = np.asarray(self.f)[:, 0]
-        m = np.asarray(self.m)
-        kn, kx, km = int(np.argmax(fn)), int(np.argmax(np.abs(fx))), int(np.argmax(np.abs(m)))
+        w = self.forces()
+        (pn, tn), (px, tx), (pm, tm) = w.peak_normal, w.peak_horizontal, w.peak_moment
         return {
-            "peak_normal_force": float(fn[kn]),
-            "time_of_peak_normal_force": float(t[kn]),
-            "peak_horizontal_force": float(fx[kx]),
-            "time_of_peak_horizontal_force": float(t[kx]),
-            "peak_moment": float(m[km]),
-            "time_of_peak_moment": float(t[km]),
-            "impulse_normal": float(np.trapezoid(fn, t)) if t.size > 1 else 0.0,
+            "peak_normal_force": pn,
+            "time_of_peak_normal_force": tn,
+            "moment_at_peak_normal_force": w.moment_at_peak_normal,
+            "peak_horizontal_force": px,
+            "time_of_peak_horizontal_force": tx,
+            "peak_moment": pm,
+            "time_of_peak_moment": tm,
+            "impulse_normal": w.impulse_normal,
             # When water first loads a wall that was dry at t = 0: the wave's arrival.
-            "time_of_first_load": float(t[np.argmax(fn > 0)]) if (fn > 0).any() else math.nan,
+            "time_of_first_load": self.first_load,
             "moment_point": self.point.tolist(),
             "face_normal": self.normal.tolist(),
             "max_depth_at_face": self.max_depth,
-            "design_check": self._design(t) if self.spec.design_check else None,
+            "design_check": self._design(w.time) if self.spec.design_check else None,
         }
 
     def _design(self, t: np.ndarray) -> dict[str, Any] | None:

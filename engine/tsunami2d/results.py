@@ -51,6 +51,7 @@ __all__ = [
     "Runup",
     "TimeSeries",
     "WallForces",
+    "WallPeaks",
     "open_result",
     "partial_path",
 ]
@@ -533,6 +534,20 @@ def _trapezoid(values: np.ndarray, time: np.ndarray) -> float:
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(np.asarray(time, dtype=np.float64))))
 
 
+def _interval_mean_integral(
+    time: np.ndarray, means: np.ndarray, t_start: float | None, t_end: float | None
+) -> float:
+    """Integral over [t_start, t_end] of a series whose row k > 0 is the mean over
+    (time[k-1], time[k]] (row 0 an instant, of no duration)."""
+    if len(time) < 2:
+        return 0.0
+    a = float(time[0]) if t_start is None else float(t_start)
+    b = float(time[-1]) if t_end is None else float(t_end)
+    lo = np.clip(time[:-1], a, b)
+    hi = np.clip(time[1:], a, b)
+    return float(np.sum(means[1:] * (hi - lo)))
+
+
 def _window_integral(
     time: np.ndarray, values: np.ndarray, t_start: float | None, t_end: float | None
 ) -> float:
@@ -594,6 +609,26 @@ class Gauges:
 
 
 @dataclass(frozen=True, eq=False)
+class WallPeaks:
+    """The largest loads at any step of each sample interval, per unit width: row k is the
+    interval ending at the wall's k-th sample (row 0, the first sample's instant).
+
+    ``normal`` (nt,) N/m, the largest push into the face, at ``time_normal`` (nt,) s, and
+    ``moment_at_normal`` (nt,) N·m/m, the moment at that step; ``horizontal`` (nt,) N/m, the
+    F_x of largest magnitude (signed), at ``time_horizontal``; ``moment`` (nt,) N·m/m, the moment
+    of largest magnitude (signed), at ``time_moment``.
+    """
+
+    time_normal: np.ndarray
+    normal: np.ndarray
+    moment_at_normal: np.ndarray
+    time_horizontal: np.ndarray
+    horizontal: np.ndarray
+    time_moment: np.ndarray
+    moment: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class WallForces:
     """Fluid/rock load on one element (wall), per unit width.
 
@@ -602,6 +637,12 @@ class WallForces:
     ``moment_point`` ([x, y] m); ``face_normal`` ([nx, ny], unit vector); ``pressure``
     (nt, nbins) N/m, the normal push on each height bin of the face (divide by the bin height
     for a pressure in Pa), with ``pressure_bin_edges`` (nbins + 1,) m; None if not recorded.
+
+    With ``averaged`` (the wall group's attribute ``averaging = "interval_mean"``, written by
+    the engine's wall recorder) row k > 0 of these series is the mean over the steps of the
+    sample interval (t_(k-1), t_k], and row 0 the instant t_0: their integral is the impulse the
+    integrator applied, and the step-resolution peaks are in ``peaks``. Files without it hold
+    the load at the sample instants only.
     """
 
     time: np.ndarray
@@ -612,31 +653,54 @@ class WallForces:
     face_normal: np.ndarray
     pressure: np.ndarray | None = None
     pressure_bin_edges: np.ndarray | None = None
+    averaged: bool = False
+    peaks: WallPeaks | None = None
 
     @property
     def peak_normal(self) -> tuple[float, float]:
-        """(max |normal force| in N/m, its time in s)."""
+        """(largest normal force in N/m, its time in s): at step resolution when ``peaks`` were
+        recorded (the largest push), else the largest |normal force| of the samples."""
+        if self.peaks is not None:
+            return _peak(self.peaks.time_normal, self.peaks.normal, absolute=False)
         return _peak(self.time, self.force_nt[:, 0], absolute=True)
 
     @property
+    def moment_at_peak_normal(self) -> float:
+        """Moment (N·m/m) at the step of :attr:`peak_normal` (at the nearest sample for files
+        without ``peaks``); NaN if no load was recorded."""
+        peak, t_peak = self.peak_normal
+        if not math.isfinite(peak):
+            return math.nan
+        if self.peaks is not None:
+            finite = np.isfinite(self.peaks.normal)
+            k = int(np.argmax(np.where(finite, self.peaks.normal, -np.inf)))
+            return float(self.peaks.moment_at_normal[k])
+        return float(self.moment[int(np.argmin(np.abs(self.time - t_peak)))])
+
+    @property
     def peak_horizontal(self) -> tuple[float, float]:
-        """(max |fx| in N/m, its time in s)."""
+        """(max |fx| in N/m, its time in s), at step resolution when ``peaks`` were recorded."""
+        if self.peaks is not None:
+            return _peak(self.peaks.time_horizontal, self.peaks.horizontal, absolute=True)
         return _peak(self.time, self.force[:, 0], absolute=True)
 
     @property
     def peak_moment(self) -> tuple[float, float]:
-        """(max |moment| in N·m/m, its time in s)."""
+        """(max |moment| in N·m/m, its time in s), at step resolution when recorded."""
+        if self.peaks is not None:
+            return _peak(self.peaks.time_moment, self.peaks.moment, absolute=True)
         return _peak(self.time, self.moment, absolute=True)
 
     @property
     def impulse_normal(self) -> float:
-        """Trapezoid-rule time integral of the (signed) normal force over the record, N·s/m."""
-        return _trapezoid(self.force_nt[:, 0], self.time)
+        """Time integral of the (signed) normal force over the record, N·s/m (exact sum of the
+        steps' forces for ``averaged`` series, trapezoid rule on samples otherwise)."""
+        return self.impulse("normal")
 
     @property
     def impulse_horizontal(self) -> float:
-        """Trapezoid-rule time integral of the (signed) horizontal force fx, N·s/m."""
-        return _trapezoid(self.force[:, 0], self.time)
+        """Time integral of the (signed) horizontal force fx, N·s/m."""
+        return self.impulse("x")
 
     def impulse(
         self,
@@ -647,7 +711,8 @@ class WallForces:
         """Impulse (N·s/m) of one component over ``[t_start, t_end]`` s (default: whole record).
 
         ``component``: ``"normal"``, ``"tangential"``, ``"x"``/``"horizontal"`` or
-        ``"y"``/``"vertical"``. The force is taken as linear between samples.
+        ``"y"``/``"vertical"``. ``averaged`` series are integrated as the interval means they
+        are (constant over each interval); samples of older files as linear between samples.
         """
         columns = {
             "normal": self.force_nt[:, 0],
@@ -659,12 +724,11 @@ class WallForces:
         }
         if component not in columns:
             raise ValueError(f"component must be one of {sorted(columns)}, not {component!r}")
-        return _window_integral(
-            np.asarray(self.time, dtype=np.float64),
-            np.asarray(columns[component], dtype=np.float64),
-            t_start,
-            t_end,
-        )
+        t = np.asarray(self.time, dtype=np.float64)
+        v = np.asarray(columns[component], dtype=np.float64)
+        if self.averaged:
+            return _interval_mean_integral(t, v, t_start, t_end)
+        return _window_integral(t, v, t_start, t_end)
 
 
 @dataclass(frozen=True, eq=False)
@@ -948,8 +1012,24 @@ def _read_walls(f: h5py.File) -> dict[str, WallForces]:
             face_normal=_attr_vector(group, "face_normal", 2),
             pressure=pressure,
             pressure_bin_edges=None if pressure is None else np.asarray(edges, dtype=float),
+            averaged=str(group.attrs.get("averaging", "")) == "interval_mean",
+            peaks=_read_wall_peaks(group, n),
         )
     return out
+
+
+def _read_wall_peaks(group: h5py.Group, n: int) -> WallPeaks | None:
+    """The step peaks of a wall (rows aligned with its n samples), or None if not recorded."""
+    names = ("peak_normal", "moment_at_peak_normal", "peak_horizontal", "peak_moment")
+    got = {k: _read_series(group, k) for k in names}
+    if any(v is None or len(v.time) < n for v in got.values()):
+        return None
+    pn, mn, ph, pm = (got[k].head(n) for k in names)  # type: ignore[union-attr]
+    return WallPeaks(
+        time_normal=pn.time, normal=pn.value.reshape(n), moment_at_normal=mn.value.reshape(n),
+        time_horizontal=ph.time, horizontal=ph.value.reshape(n),
+        time_moment=pm.time, moment=pm.value.reshape(n),
+    )  # fmt: skip
 
 
 _ENERGY_TERMS = ("kinetic", "potential", "elastic", "dissipated", "input")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import contacts, integrate, neighbors
+from . import contacts, integrate, neighbors, wall_loads
 from .model import Model
 from .physics_plan import Plan
 from .plan_key import StepPlan
@@ -131,6 +131,11 @@ class Stepper:
         self.frictional_e = plan["disc_element_shear"]
         self.rotate = plan["rotation"]
         self.store_element_forces = plan["record_walls"]
+        # Every step's load on the recorded elements (wall_loads; set up by the recorders).
+        self.wgeo = np.zeros((ne, wall_loads.GEO_COLUMNS))
+        self.wacc = np.zeros((ne, wall_loads.ACC_COLUMNS))
+        self.wbin = np.zeros((ne, 1))
+        self.wnow = np.zeros((ne, 3))
         self.track = plan["record_energy"]
         rmax = float(self.r.max())
         self.skin = float(skin) if skin is not None else DEFAULT_SKIN_FACTOR * rmax
@@ -323,7 +328,7 @@ class Stepper:
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
                 self.y_ref, self.disp2, self._kinematics(), self.scratch, plan,
-                self.mass_dashpot,
+                (self.wgeo, self.wacc, self.wbin, self.wnow), self.mass_dashpot,
             )  # fmt: skip
             self.step += done
             remaining -= done

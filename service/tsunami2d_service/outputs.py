@@ -135,8 +135,7 @@ def _design_check(w: Any) -> dict[str, Any]:
         "note": "loads per unit width; the scene gives no capacity to check them against",
     }
     if t.size and math.isfinite(peak) and peak > 0:
-        k = int(np.argmin(np.abs(t - t_peak)))
-        out["moment_at_peak_normal_force"] = float(w.moment[k])
+        out["moment_at_peak_normal_force"] = w.moment_at_peak_normal
         loaded = np.abs(fn) > 0.05 * peak
         dt = np.diff(t, prepend=t[0])
         duration = float(np.sum(dt[loaded]))

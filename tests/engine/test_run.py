@@ -369,20 +369,24 @@ def test_seed_case_short_run(tmp_path: pathlib.Path) -> None:
 def test_seed_case_full(tmp_path: pathlib.Path) -> None:
     """The whole 60 s seed case. Loose physical checks: water runs up the right shore; the
     wave reaches the cliff at ~1100 ft from the slide at ~sqrt(g h) ~ 57 ft/s, i.e. ~19 s
-    after the release in the paper, so its force peaks between 8 s and 40 s; the energy
-    balance stays within 1 % of the initial potential energy (removed spray is booked as
-    dissipated)."""
+    after the release in the paper, so it is first loaded between 8 s and 40 s (the time of
+    its peak force is that of one impact spike in a splashing flow, anywhere in the run:
+    docs/seed-case.md); the peak at step resolution is at least the largest interval mean;
+    the energy balance stays within 1 % of the initial potential energy (removed spray is
+    booked as dissipated)."""
     out = tmp_path / "seed.h5"
     summary = tsunami2d.simulate(seed_scene(60.0, 60.0), out=out)
     assert summary.status == "complete"
     rec = summary.recorders
     assert rec["runup/right_shore"]["max_elevation"] > 0
-    assert 8.0 < rec["walls/cliff"]["time_of_peak_normal_force"] < 40.0
+    assert 8.0 < rec["walls/cliff"]["time_of_first_load"] < 40.0
     assert rec["walls/cliff"]["peak_normal_force"] > 0
     assert rec["energy"]["max_balance_error_fraction"] < 0.01
     r = tsunami2d.open_result(out, load_frames=False)
     assert r.status == "complete" and r.units == "US"
     assert r.runup["right_shore"].max_elevation > 0
+    cliff = r.walls["cliff"]
+    assert cliff.peak_normal[0] >= cliff.force_nt[:, 0].max() > 0
 
 
 def test_should_stop_is_honoured_during_turn_on() -> None:
