@@ -255,31 +255,42 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
 
 
 @nb.njit(inline="always", **_JIT)
-def closest_on_quad(px, py, c):
-    """Contact of point p with convex CCW quad c (4,2): (distance, nx, ny, qx, qy), distance
-    negative when p is inside (then n is the normal of the nearest edge)."""
-    inside = True
+def _nearest_edge(px, py, c):
+    """(signed distance, nx, ny) of point p to the edge line of CCW quad c (4,2) it is
+    furthest in front of (the least deep, for a point inside), with that edge's unit normal."""
     best_s = -1e300
     bnx = 0.0
     bny = 0.0
     for e in range(4):
         ax = c[e, 0]
         ay = c[e, 1]
-        bx = c[(e + 1) % 4, 0]
-        by = c[(e + 1) % 4, 1]
-        ex = bx - ax
-        ey = by - ay
+        ex = c[(e + 1) % 4, 0] - ax
+        ey = c[(e + 1) % 4, 1] - ay
         ln = math.sqrt(ex * ex + ey * ey)
         onx = ey / ln
         ony = -ex / ln
         s = (px - ax) * onx + (py - ay) * ony
-        if s > 0.0:
-            inside = False
         if s > best_s:
             best_s = s
             bnx = onx
             bny = ony
+    return best_s, bnx, bny
+
+
+@nb.njit(inline="always", **_JIT)
+def closest_on_quad(px, py, c):
+    """Contact of point p with convex CCW quad c (4,2): (distance, nx, ny, qx, qy), distance
+    negative when p is inside (then n is the normal of the nearest edge)."""
+    # Inside unless in front of some edge: the sign of the unnormalised distance tells, so
+    # the edge normals' square roots are only taken for a point inside (a tunnelling disc).
+    inside = True
+    for e in range(4):
+        ax = c[e, 0]
+        ay = c[e, 1]
+        if (px - ax) * (c[(e + 1) % 4, 1] - ay) - (py - ay) * (c[(e + 1) % 4, 0] - ax) > 0.0:
+            inside = False
     if inside:
+        best_s, bnx, bny = _nearest_edge(px, py, c)
         return best_s, bnx, bny, px - best_s * bnx, py - best_s * bny
     best_d2 = 1e300
     qx = 0.0
@@ -301,6 +312,7 @@ def closest_on_quad(px, py, c):
     d = math.sqrt(best_d2)
     if d > 0.0:
         return d, (px - qx) / d, (py - qy) / d, qx, qy
+    _, bnx, bny = _nearest_edge(px, py, c)  # p on the boundary: the normal of its edge
     return 0.0, bnx, bny, qx, qy
 
 

@@ -430,7 +430,7 @@ def run_steps(
     :mod:`tsunami2d.contacts`); by default they are damping ratios. ``plan`` is
     the :class:`tsunami2d.plan_key.StepPlan` of the same flags, for which the fused pass is
     compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.wall_loads`: with
-    ``store``, every step's load on the recorded elements is added to them."""
+    ``store``, every step's load on the recorded elements is added to them (none: no rows)."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     bounds, xstart, xk, xown, instart, inc = chunks
     gx = 0.0
@@ -465,7 +465,7 @@ def run_steps(
                 emat, laws, thickness, dt, frictional_e, damped, track, store, dash,
                 mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf,
             )  # fmt: skip
-        if store:
+        if store and wgeo.shape[0] > 0:
             # Every step counts, with contacts or none: the recorder divides by the count.
             wall_loads.accumulate_walls(edisc, estart, eelem, ecf, eqx, eqy, wgeo, wacc, wbin,
                                         wnow)  # fmt: skip

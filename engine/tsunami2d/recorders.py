@@ -285,6 +285,7 @@ class WallRecorder:
                           self.ymin, (self.edges[-1] - self.ymin) / bins, bins)  # fmt: skip
         s.wacc[self.e] = 0.0
         s.wbin[self.e] = 0.0
+        s.walls_armed = True
 
     def _instant(self, s: Stepper) -> tuple[float, float, float, np.ndarray]:
         """(Fx, Fy N/m, M N m/m, push per bin N/m) of the contacts at the current instant."""

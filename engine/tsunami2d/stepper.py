@@ -136,6 +136,10 @@ class Stepper:
         self.wacc = np.zeros((ne, wall_loads.ACC_COLUMNS))
         self.wbin = np.zeros((ne, 1))
         self.wnow = np.zeros((ne, 3))
+        self.walls_armed = False  # a wall recorder is set up: the step loop sums its loads
+        self._no_walls = (np.zeros((0, wall_loads.GEO_COLUMNS)),
+                          np.zeros((0, wall_loads.ACC_COLUMNS)), np.zeros((0, 1)),
+                          np.zeros((0, 3)))  # fmt: skip
         self.track = plan["record_energy"]
         rmax = float(self.r.max())
         self.skin = float(skin) if skin is not None else DEFAULT_SKIN_FACTOR * rmax
@@ -235,7 +239,8 @@ class Stepper:
         # the books are kept; both left zero by every step), the discs with element candidates.
         self.scratch = (
             np.zeros((self.chunks.xk.size, integrate.CROSS_COLUMNS)),
-            np.zeros((self.n, 3)),
+            # Without rotation no torque is summed: rows of 2 pack the partners' sums denser.
+            np.zeros((self.n, 3 if self.rotate else 2)),
             np.zeros((self.n if self.track else 0, 3)),
             np.flatnonzero(self.cand.start[1:] > self.cand.start[:-1]),
             np.zeros((nc, contacts.ELEMENT_COLUMNS)),
@@ -328,12 +333,17 @@ class Stepper:
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
                 self.y_ref, self.disp2, self._kinematics(), self.scratch, plan,
-                (self.wgeo, self.wacc, self.wbin, self.wnow), self.mass_dashpot,
+                self._walls(), self.mass_dashpot,
             )  # fmt: skip
             self.step += done
             remaining -= done
             if stale:
                 self._rebuild()
+
+    def _walls(self) -> tuple[np.ndarray, ...]:
+        if self.walls_armed:
+            return self.wgeo, self.wacc, self.wbin, self.wnow
+        return self._no_walls
 
     def _kinematics(self) -> tuple[object, ...]:
         moving = self.kinematics_on and self.m_elem.size > 0
