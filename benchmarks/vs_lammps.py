@@ -267,9 +267,9 @@ def bytes_per_particle_step(s: Stepper) -> float:
     b = 0.0
     # The fused pass (integrate.scan_step), per disc: x, y, vx, vy read and written; r, inv_m,
     # x_ref, y_ref, mat, row_start, estart, free read; the disc's row of tsum read and cleared
-    # (the partners' scatter into it assumed to hit cache); rotating: om, th read and written,
-    # inv_i read.
-    b += n * (2 * 4 * f8 + 4 * f8 + 4 + 8 + 8 + 1 + 2 * 3 * f8)
+    # (the partners' scatter into it assumed to hit cache; 3 columns when discs turn, else 2);
+    # rotating: om, th read and written, inv_i read.
+    b += n * (2 * 4 * f8 + 4 * f8 + 4 + 8 + 8 + 1 + 2 * s.scratch[1].shape[1] * f8)
     b += n * ((2 * 2 * f8 + f8) if fric else 0)
     # Per listed pair: pair_j read; hist read and written when frictional.
     b += npair * (4 + (2 * f8 if fric else 0))
