@@ -194,7 +194,10 @@ class DesignCheck:
 @dataclass(frozen=True, eq=False)
 class WallSeries:
     """Time series of the load on one structure: ``fx``, ``fy``, ``normal``, ``tangential``
-    (N/m) and ``moment`` (N*m/m about the moment point) against ``time`` (s)."""
+    (N/m) and ``moment`` (N*m/m about the moment point) against ``time`` (s), each row the mean
+    over its sample interval; ``peak_normal`` (N/m), the largest normal push at any step of the
+    interval, at ``time_of_peak_normal`` (s) (NaN for results recorded at the sample instants
+    only; empty from a service that does not send them)."""
 
     time: np.ndarray
     fx: np.ndarray
@@ -202,6 +205,8 @@ class WallSeries:
     normal: np.ndarray
     tangential: np.ndarray
     moment: np.ndarray
+    peak_normal: np.ndarray
+    time_of_peak_normal: np.ndarray
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> WallSeries:

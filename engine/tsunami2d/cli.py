@@ -101,7 +101,8 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
                 f"{rec['time_of_peak_normal_force']:.2f} s; peak horizontal "
                 f"{q(rec['peak_horizontal_force'], 'force_per_width')} at t = "
                 f"{rec['time_of_peak_horizontal_force']:.2f} s; first loaded at t = "
-                f"{rec['time_of_first_load']:.2f} s"
+                f"{rec['time_of_first_load']:.2f} s; normal impulse "
+                f"{q(rec['impulse_normal'], 'impulse_per_width')}"
             )
             d = rec.get("design_check")
             if d and "min_sliding_factor" in d:

@@ -30,6 +30,7 @@ US_TO_SI: dict[str, float] = {
     "density": SLUG / FOOT**3,  # slug/ft^3 -> kg/m^3
     "force_per_width": POUND_FORCE / FOOT,  # lbf/ft -> N/m
     "moment_per_width": POUND_FORCE,  # lbf ft/ft -> N m/m
+    "impulse_per_width": POUND_FORCE / FOOT,  # lbf s/ft -> N s/m
     "energy": POUND_FORCE * FOOT,  # ft lbf -> J
     "time": 1.0,
     "angle": 1.0,
@@ -48,6 +49,7 @@ SYMBOLS: dict[str, tuple[str, str]] = {
     "density": ("kg/m^3", "slug/ft^3"),
     "force_per_width": ("N/m", "lbf/ft"),
     "moment_per_width": ("N m/m", "lbf ft/ft"),
+    "impulse_per_width": ("N s/m", "lbf s/ft"),
     "energy": ("J", "ft lbf"),
     "time": ("s", "s"),
     "angle": ("deg", "deg"),

@@ -165,6 +165,12 @@ def _walls(result: Any) -> tuple[dict[str, Any], dict[str, Any]]:
             "normal": w.force_nt[:, 0],
             "tangential": w.force_nt[:, 1],
             "moment": w.moment,
+            # The largest push at any step of each row's interval, and when (NaN for result
+            # files that recorded the sample instants only).
+            "peak_normal": w.peaks.normal if w.peaks is not None else np.full(len(w.time), np.nan),
+            "time_of_peak_normal": w.peaks.time_normal
+            if w.peaks is not None
+            else np.full(len(w.time), np.nan),
         }
     units = {
         "force": "N/m",
@@ -323,7 +329,8 @@ def gauges_csv(data: dict[str, Any]) -> str:
 
 
 def wall_forces_csv(series: dict[str, Any]) -> str:
-    """Wall-force series as CSV: structure, time_s, fx, fy, normal, tangential (N/m), moment."""
+    """Wall-force series as CSV: structure, time_s, fx, fy, normal, tangential (N/m), moment
+    (each an interval mean), the interval's step peak of the normal force and its time."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(
@@ -335,10 +342,14 @@ def wall_forces_csv(series: dict[str, Any]) -> str:
             "normal_N_per_m",
             "tangential_N_per_m",
             "moment_Nm_per_m",
+            "peak_normal_N_per_m",
+            "time_of_peak_normal_s",
         ]
     )
+    keys = ("time", "fx", "fy", "normal", "tangential", "moment", "peak_normal",
+            "time_of_peak_normal")  # fmt: skip
     for name, s in series["structures"].items():
-        cols = [s[k] for k in ("time", "fx", "fy", "normal", "tangential", "moment")]
+        cols = [s[k] if k in s else [None] * len(s["time"]) for k in keys]
         for row in zip(*cols, strict=False):
             w.writerow([name, *(_num(v) for v in row)])
     return buf.getvalue()

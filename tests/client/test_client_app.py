@@ -80,6 +80,9 @@ async def test_lifecycle_results_download(
         assert series is not None
         np.testing.assert_array_equal(series.moment, wref.moment)
         np.testing.assert_array_equal(series.normal, wref.force_nt[:, 0])
+        assert wref.peaks is not None
+        np.testing.assert_array_equal(series.peak_normal, wref.peaks.normal)
+        np.testing.assert_array_equal(series.time_of_peak_normal, wref.peaks.time_normal)
 
         gauges = await mode(job.gauges)
         np.testing.assert_allclose(gauges.x, [0.05, 0.2, 0.35])

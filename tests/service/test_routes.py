@@ -304,8 +304,17 @@ async def test_job_lifecycle_results_and_reuse(settings: Settings) -> None:
         np.testing.assert_array_equal(
             ws["structures"]["floor"]["series"]["moment"], res.walls["floor"].moment
         )
+        floor_series, floor_ref = ws["structures"]["floor"]["series"], res.walls["floor"]
+        assert floor_ref.peaks is not None  # the step peaks of each interval, with their times
+        np.testing.assert_array_equal(floor_series["peak_normal"], floor_ref.peaks.normal)
+        np.testing.assert_array_equal(
+            floor_series["time_of_peak_normal"], floor_ref.peaks.time_normal
+        )
         wcsv = (await c.get(f"/jobs/{job}/results/wall-forces?format=csv")).text
-        assert wcsv.startswith("structure,time_s,fx_N_per_m")
+        header, first = wcsv.splitlines()[:2]
+        assert header.startswith("structure,time_s,fx_N_per_m")
+        assert header.endswith(",peak_normal_N_per_m,time_of_peak_normal_s")
+        assert len(first.split(",")) == len(header.split(","))
         gauges = (await c.get(f"/jobs/{job}/results/gauges")).json()
         assert gauges["x"] == pytest.approx([0.05, 0.2, 0.35])
         assert "time_s" in (await c.get(f"/jobs/{job}/results/gauges?format=csv")).text
