@@ -303,8 +303,25 @@ def _walls(figure_cls: type[Figure], result: Result, disp: _Display) -> Figure:
         colour = f"C{k % 10}"
         fn = w.force_nt[:, 0] * disp.force
         m = w.moment * disp.moment
-        ax_f.plot(w.time, fn, color=colour, label=name)
-        ax_m.plot(w.time, m, color=colour, label=name)
+        mean = " (interval mean)" if w.averaged else ""
+        ax_f.plot(w.time, fn, color=colour, label=f"{name}{mean}")
+        ax_m.plot(w.time, m, color=colour, label=f"{name}{mean}")
+        if w.peaks is not None:
+            # Each interval's largest step load, at its step: the impacts the means smooth.
+            ax_f.plot(w.peaks.time_normal, w.peaks.normal * disp.force, color=colour,
+                      linewidth=0.6, alpha=0.45, label=f"{name} (step peak)")  # fmt: skip
+            ax_m.plot(w.peaks.time_moment, w.peaks.moment * disp.moment, color=colour,
+                      linewidth=0.6, alpha=0.45, label=f"{name} (step peak)")  # fmt: skip
+            value, t = w.peak_normal  # the largest push at any step
+            if math.isfinite(value):
+                _mark_peak(ax_f, t, value * disp.force, colour,
+                           "{v:.4g} " + disp.force_unit + " @ {t:.3g} s")  # fmt: skip
+            j = _peak_index(w.peaks.moment, absolute=True)
+            if j is not None:
+                _mark_peak(ax_m, float(w.peaks.time_moment[j]),
+                           float(w.peaks.moment[j]) * disp.moment, colour,
+                           "{v:.4g} " + disp.moment_unit + " @ {t:.3g} s")  # fmt: skip
+            continue
         i = _peak_index(fn, absolute=True)
         if i is not None:
             _mark_peak(
