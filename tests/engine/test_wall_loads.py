@@ -8,6 +8,7 @@ check that what is recorded is the impact's physics, not a chance sample of it.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from typing import Any
 
@@ -72,6 +73,11 @@ def test_impact_peak_is_the_analytic_one(tmp_path: Any) -> None:
     assert not np.any((floor.time > contact[0]) & (floor.time < contact[1]))
     # ... while the interval means carry the contact (the mean of a half sine over 0.05 s).
     assert floor.force_nt[:, 0].max() > 0.1 * peak
+    if importlib.util.find_spec("matplotlib") is not None:  # the figure draws both
+        from tsunami2d.plot import plot_result
+
+        names = [p.name for p in plot_result(tsunami2d.open_result(out), tmp_path / "fig")]
+        assert "wall_forces.png" in names
 
 
 def test_floor_impulse_is_the_momentum_theorem(tmp_path: Any) -> None:
