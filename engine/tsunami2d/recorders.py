@@ -283,9 +283,12 @@ class WallRecorder:
             s.wbin = np.zeros((s.wbin.shape[0], bins))
         s.wgeo[self.e] = (1.0, self.point[0], self.point[1], self.normal[0], self.normal[1],
                           self.ymin, (self.edges[-1] - self.ymin) / bins, bins)  # fmt: skip
+        self._clear(s)
+
+    def _clear(self, s: Stepper) -> None:
+        """Start a new interval: the step loop's sums and peaks of this element back to zero."""
         s.wacc[self.e] = 0.0
         s.wbin[self.e] = 0.0
-        s.walls_armed = True
 
     def _instant(self, s: Stepper) -> tuple[float, float, float, np.ndarray]:
         """(Fx, Fy N/m, M N m/m, push per bin N/m) of the contacts at the current instant."""
@@ -334,7 +337,7 @@ class WallRecorder:
                      a[W.ACC_M_PEAK] / w)  # fmt: skip
             if a[W.ACC_FIRST] > 0 and math.isnan(self.first_load):
                 self.first_load = at(W.ACC_FIRST)
-        self._arm(s)
+        self._clear(s)
         self._depth(s)
         fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
         ft = Fx * -n[1] + Fy * n[0]

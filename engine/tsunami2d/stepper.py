@@ -136,7 +136,6 @@ class Stepper:
         self.wacc = np.zeros((ne, wall_loads.ACC_COLUMNS))
         self.wbin = np.zeros((ne, 1))
         self.wnow = np.zeros((ne, 3))
-        self.walls_armed = False  # a wall recorder is set up: the step loop sums its loads
         self._no_walls = (np.zeros((0, wall_loads.GEO_COLUMNS)),
                           np.zeros((0, wall_loads.ACC_COLUMNS)), np.zeros((0, 1)),
                           np.zeros((0, 3)))  # fmt: skip
@@ -341,7 +340,8 @@ class Stepper:
                 self._rebuild()
 
     def _walls(self) -> tuple[np.ndarray, ...]:
-        if self.walls_armed:
+        """The wall sums for the step loop; none (no rows) while no wall recorder is set up."""
+        if self.wgeo[:, wall_loads.GEO_ON].any():
             return self.wgeo, self.wacc, self.wbin, self.wnow
         return self._no_walls
 
