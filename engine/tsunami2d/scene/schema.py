@@ -267,7 +267,9 @@ class RunControl(_Model):
         "skin rebuilds the lists less often but lists more pairs (faster for violent scenes, "
         "slower for slow ones). It also changes the order in which forces are summed, so a "
         "chaotic flow's figures differ at roundoff level and that difference grows "
-        "(benchmarks/skin_sensitivity.py, docs/seed-case.md).",
+        "(benchmarks/skin_sensitivity.py, docs/seed-case.md). A fluid water fill is settled "
+        "with the default skin whatever this says, so the same scene starts from the same "
+        "fill at any skin.",
     )
     accuracy: Literal["draft", "standard", "fine"] | None = Field(
         None,
