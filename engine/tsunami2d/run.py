@@ -37,6 +37,8 @@ MAX_OVERLAP = 0.5
 #: With the energy budget recorded, the run stops when the books gain this fraction of the
 #: initial potential energy (the seed case stays within 0.2 %).
 MAX_ENERGY_GROWTH = 0.05
+#: Simulated time between removals of discs that left the domain (domain.on_exit = "remove"), s.
+REMOVAL_INTERVAL = 0.05
 #: Steps per turn-on chunk (energy ratio and overlap are checked between chunks).
 TURN_ON_CHUNK = 50
 
@@ -106,9 +108,11 @@ def _watchdog(
     phase: str,
     remove: bool = False,
     limit: float = MAX_OVERLAP,
+    skip_domain: bool = False,
 ) -> None:
     """Stop the run with a diagnosis on non-finite values, overlaps above ``limit`` (fraction
-    of the radius), tunnelling into elements, or discs leaving the domain."""
+    of the radius), tunnelling into elements, or discs leaving the domain (with ``remove``:
+    take those out of the analysis instead; with ``skip_domain`` the domain is not looked at)."""
     bad = finite_check(s.x, s.y, s.vx, s.vy)
     base = {"phase": phase, "time": t, "step": s.step, "time_step": s.dt}
     if bad >= 0:
@@ -153,6 +157,8 @@ def _watchdog(
                 "material, or make the element thicker",
             },
         )
+    if skip_domain:
+        return
     out = (s.x < domain[0]) | (s.x > domain[1]) | (s.y < domain[2]) | (s.y > domain[3])
     out &= s.role >= 0
     if out.any() and remove:
@@ -501,6 +507,10 @@ def _dynamic(
     act(0)
     s.restart_at_rest()
     remove = si.domain is not None and si.domain.on_exit == "remove"
+    # Discs that left the domain are taken out every REMOVAL_INTERVAL, whatever the outputs:
+    # a removed disc is frozen where it is, so when that happens is physics, and the sample
+    # or frame interval must not decide it.
+    k_remove = max(1, int(round(REMOVAL_INTERVAL / dt))) if remove else 0
     step0 = s.step - 1  # the first kick of t = 0 is done, its drift pending
 
     def record(n: int) -> None:
@@ -518,6 +528,8 @@ def _dynamic(
         nxt = min(n_total, (n // k_sample + 1) * k_sample)
         if k_frame:
             nxt = min(nxt, (n // k_frame + 1) * k_frame)
+        if k_remove:
+            nxt = min(nxt, (n // k_remove + 1) * k_remove)
         for k in events:
             if n < k < nxt:
                 nxt = k
@@ -525,7 +537,7 @@ def _dynamic(
         n = nxt
         assert s.step - 1 - step0 == n
         t = n * dt
-        _watchdog(s, domain, t, "dynamic", remove)
+        _watchdog(s, domain, t, "dynamic", remove, skip_domain=remove and n % k_remove != 0)
         act(n)
         record(n)
         energy = recs.get("energy")

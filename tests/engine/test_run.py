@@ -251,6 +251,43 @@ def test_simulate_free_fall(tmp_path: pathlib.Path) -> None:
     assert np.all(f.position[:, 0, 0] == 0.0)
 
 
+def spill_scene(sample_interval: float) -> dict[str, Any]:
+    """BOX without its right wall: the column collapses, runs off the floor's end and falls out
+    of a domain that ends just below the floor and removes what leaves it. A removed disc stays
+    where it is, held: the discs that fall after it land on it, inside the domain."""
+    d = box(
+        sample_interval=sample_interval,
+        walls=[{"element": "floor"}],
+        frames={"interval": 0.05},
+    )
+    d["elements"] = [e for e in d["elements"] if e["name"] != "right"]
+    d["domain"] = {"xmin": -0.1, "xmax": 1.0, "ymin": -0.06, "ymax": 0.6, "on_exit": "remove"}
+    d["run"]["duration"] = 0.6
+    return d
+
+
+def test_the_sample_interval_does_not_decide_when_discs_are_removed(
+    tmp_path: pathlib.Path,
+) -> None:
+    """A removed disc is frozen where it left the domain, so when it is removed is part of the
+    physics: it happens every run.REMOVAL_INTERVAL whatever the outputs. With the same time step,
+    sampling every 0.01 s or 0.05 s gives the same removals and, bitwise, the same discs (before
+    the removals followed the samples, and the seed case's run-up differed by 0.2 % after 20 s
+    between the two)."""
+    runs = {}
+    for interval in (0.01, 0.05):
+        out = tmp_path / f"spill_{interval}.h5"
+        summary = tsunami2d.simulate(spill_scene(interval), out=out)
+        frames = tsunami2d.open_result(out).frames
+        assert frames is not None
+        runs[interval] = (summary, frames)
+    (fine, f_fine), (coarse, f_coarse) = runs[0.01], runs[0.05]
+    assert fine.removed_discs == coarse.removed_discs > 0
+    np.testing.assert_array_equal(f_fine.position, f_coarse.position)  # NaN where removed
+    impulse = [s.recorders["walls/floor"]["impulse_normal"] for s in (fine, coarse)]
+    assert impulse[0] == pytest.approx(impulse[1], rel=1e-12)
+
+
 def test_single_disc_without_domain_runs() -> None:
     assert tsunami2d.simulate(free_fall_scene(domain=False)).status == "complete"
 
