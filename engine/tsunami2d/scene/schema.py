@@ -199,7 +199,8 @@ class Domain(_Model):
     on_exit: Literal["error", "remove"] = Field(
         "error",
         description="A disc leaving the domain stops the run ('error'), or is removed from the "
-        "analysis and counted in the summary ('remove': spray thrown clear of the model).",
+        "analysis and counted in the summary ('remove': spray thrown clear of the model; "
+        "removed every 0.05 s of simulated time, held where it is).",
     )
 
     @model_validator(mode="after")
