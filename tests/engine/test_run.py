@@ -270,10 +270,10 @@ def test_the_sample_interval_does_not_decide_when_discs_are_removed(
     tmp_path: pathlib.Path,
 ) -> None:
     """A removed disc is frozen where it left the domain, so when it is removed is part of the
-    physics: it happens every REMOVAL_INTERVAL (tsunami2d/run.py) whatever the outputs. With the same time step,
-    sampling every 0.01 s or 0.05 s gives the same removals and, bitwise, the same discs (before
-    the removals followed the samples, and the seed case's run-up differed by 0.2 % after 20 s
-    between the two)."""
+    physics: it happens every REMOVAL_INTERVAL (tsunami2d/run.py) whatever the outputs. With
+    the same time step, sampling every 0.01 s or 0.05 s gives the same removals and, bitwise,
+    the same discs (before, the removals followed the samples, and the seed case's run-up
+    differed by 0.2 % after 20 s between the two)."""
     runs = {}
     for interval in (0.01, 0.05):
         out = tmp_path / f"spill_{interval}.h5"
