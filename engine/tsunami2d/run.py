@@ -307,6 +307,12 @@ def simulate(
     model = build_model(si, progress=progress, wall0=wall0)
     dt, dtc = time_step(si, model)
     rc = si.run
+    # Compiling (or loading from the disk cache) every kernel on a two-disc model keeps the JIT
+    # cost out of the step rate, and shows it; first, as the stepper's setup below builds its
+    # neighbour lists with compiled kernels too.
+    c0 = time.perf_counter()
+    warm_up(plan)
+    t_compile = time.perf_counter() - c0
     s = Stepper(model, plan, dt, skin=rc.skin_factor * float(model.r.max()))
     domain = _domain(si, model)
     writer = None
@@ -335,11 +341,6 @@ def simulate(
     warnings: list[str] = []
     status = "complete"
     try:
-        # Compiling (or loading from the disk cache) every kernel on a two-disc model keeps the
-        # JIT cost out of the step rate, and shows it.
-        c0 = time.perf_counter()
-        warm_up(plan)
-        t_compile = time.perf_counter() - c0
         s.phase = _phase(si, model, plan, turn_on=True)
         turn_on_steps, turn_on_time, stopped = 0, 0.0, False
         if not rc.turn_on.skip:

@@ -557,6 +557,7 @@ def warm_up(plan: Plan) -> None:
     s = Stepper(m, plan, 1e-4)
     s.advance(2, stop_before_drift=True)
     s.advance(1)
+    integrate.finite_check(s.x, s.y, s.vx, s.vy)  # the watchdog's
     s.kinetic_energy()
     s.elastic_energy()
     s.max_overlap()
