@@ -288,6 +288,51 @@ def test_the_sample_interval_does_not_decide_when_discs_are_removed(
     assert impulse[0] == pytest.approx(impulse[1], rel=1e-12)
 
 
+_OUTSIDE_WARM_UP = """
+import json, sys
+import numba.core.dispatcher as d
+import tsunami2d.run as run
+from tsunami2d import stepper
+
+state = {"warm": False, "outside": []}
+compile_for_args = d._DispatcherBase._compile_for_args
+
+def traced(self, *args, **kws):
+    if not state["warm"]:
+        state["outside"].append(self.py_func.__module__ + "." + self.py_func.__name__)
+    return compile_for_args(self, *args, **kws)
+
+def warm_up(plan):
+    state["warm"] = True
+    try:
+        stepper.warm_up(plan)
+    finally:
+        state["warm"] = False
+
+d._DispatcherBase._compile_for_args = traced
+run.warm_up = warm_up
+run.simulate(json.loads(sys.argv[1]))
+print(json.dumps(state["outside"]))
+"""
+
+
+def test_every_kernel_is_compiled_in_the_warm_up() -> None:
+    """The run's JIT compile time is what its warm-up took, so the warm-up must compile (or
+    load from the cache) every kernel a run uses: in a fresh process, a run with walls, energy
+    and frames calls numba's compiler for nothing outside it (a neighbour-list build before the
+    warm-up hid 3.5 s of compile in the seed case's run time)."""
+    import subprocess
+    import sys
+
+    scene = box()
+    scene["domain"] = {"xmin": -0.1, "xmax": 1.0, "ymin": -0.1, "ymax": 0.6, "on_exit": "remove"}
+    done = subprocess.run(
+        [sys.executable, "-c", _OUTSIDE_WARM_UP, json.dumps(scene)],
+        capture_output=True, text=True, timeout=600, check=True,
+    )  # fmt: skip
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == []
+
+
 def test_single_disc_without_domain_runs() -> None:
     assert tsunami2d.simulate(free_fall_scene(domain=False)).status == "complete"
 
