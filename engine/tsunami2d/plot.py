@@ -306,40 +306,25 @@ def _walls(figure_cls: type[Figure], result: Result, disp: _Display) -> Figure:
         mean = " (interval mean)" if w.averaged else ""
         ax_f.plot(w.time, fn, color=colour, label=f"{name}{mean}")
         ax_m.plot(w.time, m, color=colour, label=f"{name}{mean}")
+        fu = "{v:.4g} " + disp.force_unit + " @ {t:.3g} s"
+        mu = "{v:.4g} " + disp.moment_unit + " @ {t:.3g} s"
+        # Marked: the step-resolution peaks where recorded (the largest push, the largest |M|),
+        # else the extremes of the samples.
+        marked = [(ax_f, w.time, fn, True, fu), (ax_m, w.time, m, True, mu)]
         if w.peaks is not None:
             # Each interval's largest step load, at its step: the impacts the means smooth.
-            ax_f.plot(w.peaks.time_normal, w.peaks.normal * disp.force, color=colour,
-                      linewidth=0.6, alpha=0.45, label=f"{name} (step peak)")  # fmt: skip
-            ax_m.plot(w.peaks.time_moment, w.peaks.moment * disp.moment, color=colour,
-                      linewidth=0.6, alpha=0.45, label=f"{name} (step peak)")  # fmt: skip
-            value, t = w.peak_normal  # the largest push at any step
-            if math.isfinite(value):
-                _mark_peak(ax_f, t, value * disp.force, colour,
-                           "{v:.4g} " + disp.force_unit + " @ {t:.3g} s")  # fmt: skip
-            j = _peak_index(w.peaks.moment, absolute=True)
-            if j is not None:
-                _mark_peak(ax_m, float(w.peaks.time_moment[j]),
-                           float(w.peaks.moment[j]) * disp.moment, colour,
-                           "{v:.4g} " + disp.moment_unit + " @ {t:.3g} s")  # fmt: skip
-            continue
-        i = _peak_index(fn, absolute=True)
-        if i is not None:
-            _mark_peak(
-                ax_f,
-                float(w.time[i]),
-                float(fn[i]),
-                colour,
-                "{v:.4g} " + disp.force_unit + " @ {t:.3g} s",
-            )
-        j = _peak_index(m, absolute=True)
-        if j is not None:
-            _mark_peak(
-                ax_m,
-                float(w.time[j]),
-                float(m[j]),
-                colour,
-                "{v:.4g} " + disp.moment_unit + " @ {t:.3g} s",
-            )
+            pn = w.peaks.normal * disp.force
+            pm = w.peaks.moment * disp.moment
+            ax_f.plot(w.peaks.time_normal, pn, color=colour, linewidth=0.6, alpha=0.45,
+                      label=f"{name} (step peak)")  # fmt: skip
+            ax_m.plot(w.peaks.time_moment, pm, color=colour, linewidth=0.6, alpha=0.45,
+                      label=f"{name} (step peak)")  # fmt: skip
+            marked = [(ax_f, w.peaks.time_normal, pn, False, fu),
+                      (ax_m, w.peaks.time_moment, pm, True, mu)]  # fmt: skip
+        for ax, t, v, absolute, fmt in marked:
+            i = _peak_index(v, absolute=absolute)
+            if i is not None:
+                _mark_peak(ax, float(t[i]), float(v[i]), colour, fmt)
     ax_f.set_ylabel(f"normal force ({disp.force_unit})")
     ax_f.set_title("Normal force on wall face (per unit width)")
     ax_m.set_ylabel(f"moment ({disp.moment_unit})")

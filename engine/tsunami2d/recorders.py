@@ -290,9 +290,8 @@ class WallRecorder:
         s.wacc[self.e] = 0.0
         s.wbin[self.e] = 0.0
 
-    def _instant(self, s: Stepper) -> tuple[float, float, float, np.ndarray]:
-        """(Fx, Fy N/m, M N m/m, push per bin N/m) of the contacts at the current instant."""
-        k = np.flatnonzero(s.cand.elem == self.e)
+    def _instant(self, s: Stepper, k: np.ndarray) -> tuple[float, float, float, np.ndarray]:
+        """(Fx, Fy N/m, M N m/m, push per bin N/m) of the element's candidates ``k`` now."""
         fx = -s.efx[k]  # on the element
         fy = -s.efy[k]
         Fx = float(fx.sum()) / self.width
@@ -303,9 +302,10 @@ class WallRecorder:
         p = np.histogram(s.eqy[k], bins=self.edges, weights=push)[0]
         return Fx, Fy, M / self.width, p
 
-    def _depth(self, s: Stepper) -> None:
-        """The deepest water touching the face now, above its foot (m)."""
-        k = np.flatnonzero((s.cand.elem == self.e) & ((s.efx != 0) | (s.efy != 0)))
+    def _depth(self, s: Stepper, k: np.ndarray) -> None:
+        """The deepest water touching the face now (of the element's candidates ``k``), above
+        its foot (m)."""
+        k = k[(s.efx[k] != 0) | (s.efy[k] != 0)]
         if k.size:
             ci = np.searchsorted(s.cand.start, k, side="right") - 1
             water = ci[s.role[ci] == WATER]
@@ -316,11 +316,12 @@ class WallRecorder:
     def sample(self, s: Stepper, t: float, step: int) -> None:
         a = s.wacc[self.e]
         steps = int(a[W.ACC_N])
+        k = np.flatnonzero(s.cand.elem == self.e)
         w = self.width
         n = self.normal
         if not self.t or steps == 0:
             # The first row (or an interval of no steps): the instant itself.
-            Fx, Fy, M, p = self._instant(s)
+            Fx, Fy, M, p = self._instant(s, k)
             fn0 = -(Fx * n[0] + Fy * n[1])
             peaks = (t, fn0, M, t, Fx, t, M)
             if fn0 > 0 and math.isnan(self.first_load):
@@ -338,7 +339,7 @@ class WallRecorder:
             if a[W.ACC_FIRST] > 0 and math.isnan(self.first_load):
                 self.first_load = at(W.ACC_FIRST)
         self._clear(s)
-        self._depth(s)
+        self._depth(s, k)
         fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
         ft = Fx * -n[1] + Fy * n[0]
         self.t.append(t)

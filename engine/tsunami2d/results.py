@@ -516,14 +516,23 @@ def _write_attr_tree(group: h5py.Group, tree: Mapping[str, Any]) -> None:
 # =========================================================================================
 
 
-def _peak(time: np.ndarray, values: np.ndarray, *, absolute: bool) -> tuple[float, float]:
-    """(largest value, its time); with ``absolute`` the largest magnitude. NaNs are ignored."""
+def _argpeak(values: np.ndarray, *, absolute: bool) -> int | None:
+    """Index of the largest value (with ``absolute`` the largest magnitude); None if no value is
+    finite. NaNs are ignored."""
     v = np.abs(values) if absolute else np.asarray(values)
     finite = np.isfinite(v)
     if not finite.any():
+        return None
+    return int(np.argmax(np.where(finite, v, -np.inf)))
+
+
+def _peak(time: np.ndarray, values: np.ndarray, *, absolute: bool) -> tuple[float, float]:
+    """(largest value, its time); with ``absolute`` the largest magnitude. NaNs are ignored."""
+    i = _argpeak(values, absolute=absolute)
+    if i is None:
         return (math.nan, math.nan)
-    i = int(np.argmax(np.where(finite, v, -np.inf)))
-    return (float(v[i]), float(time[i]))
+    v = float(values[i])
+    return (abs(v) if absolute else v, float(time[i]))
 
 
 def _trapezoid(values: np.ndarray, time: np.ndarray) -> float:
@@ -668,14 +677,11 @@ class WallForces:
     def moment_at_peak_normal(self) -> float:
         """Moment (N·m/m) at the step of :attr:`peak_normal` (at the nearest sample for files
         without ``peaks``); NaN if no load was recorded."""
-        peak, t_peak = self.peak_normal
-        if not math.isfinite(peak):
-            return math.nan
         if self.peaks is not None:
-            finite = np.isfinite(self.peaks.normal)
-            k = int(np.argmax(np.where(finite, self.peaks.normal, -np.inf)))
-            return float(self.peaks.moment_at_normal[k])
-        return float(self.moment[int(np.argmin(np.abs(self.time - t_peak)))])
+            k = _argpeak(self.peaks.normal, absolute=False)
+            return math.nan if k is None else float(self.peaks.moment_at_normal[k])
+        k = _argpeak(self.force_nt[:, 0], absolute=True)
+        return math.nan if k is None else float(self.moment[k])
 
     @property
     def peak_horizontal(self) -> tuple[float, float]:
