@@ -263,7 +263,7 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                         )  # fmt: skip
                     if k_track:
                         di += lost
-                    if not touch:
+                    if (k_frictional or k_track) and not touch:
                         continue
                     if j < hi_u:  # the second disc's share (a later chunk's was taken above)
                         tsum[j, 0] -= fxk
