@@ -91,11 +91,15 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
         fyi = _local(fyi, vy[i], alpha_loc)
     vxo = vx[i]
     vyo = vy[i]
-    vx[i] = c0 * vxo + c1 * fxi * im
-    vy[i] = c0 * vyo + c1 * fyi * im
+    # The new values kept in registers: numba cannot tell the arrays apart, so a read back
+    # after another array's store would be a load.
+    vxn = c0 * vxo + c1 * fxi * im
+    vyn = c0 * vyo + c1 * fyi * im
+    vx[i] = vxn
+    vy[i] = vyn
     if track:
-        vmx = 0.5 * (vxo + vx[i])
-        vmy = 0.5 * (vyo + vy[i])
+        vmx = 0.5 * (vxo + vxn)
+        vmy = 0.5 * (vyo + vyn)
         if alpha_g > 0.0:
             diss[i] += alpha_g / im * (vmx * vmx + vmy * vmy) * dt
         if dash:
@@ -114,12 +118,14 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
             diss[i] -= dti * 0.5 * (omo + om[i]) * dt
     if not drift:
         return 0.0
-    x[i] += vx[i] * dt
-    y[i] += vy[i] * dt
+    xn = x[i] + vxn * dt
+    yn = y[i] + vyn * dt
+    x[i] = xn
+    y[i] = yn
     if rotate:  # otherwise om stays 0
         th[i] += om[i] * dt
-    ddx = x[i] - x_ref[i]
-    ddy = y[i] - y_ref[i]
+    ddx = xn - x_ref[i]
+    ddy = yn - y_ref[i]
     return ddx * ddx + ddy * ddy
 
 
