@@ -110,12 +110,14 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
         if alpha_loc > 0.0:
             tqi = _local(tqi, om[i], alpha_loc)
         omo = om[i]
-        om[i] = c0 * omo + c1 * tqi * inv_i[i]
-        if track and alpha_g > 0.0 and inv_i[i] > 0.0:
-            wm = 0.5 * (omo + om[i])
-            diss[i] += alpha_g / inv_i[i] * wm * wm * dt
+        ii = inv_i[i]
+        omn = c0 * omo + c1 * tqi * ii
+        om[i] = omn
+        if track and alpha_g > 0.0 and ii > 0.0:
+            wm = 0.5 * (omo + omn)
+            diss[i] += alpha_g / ii * wm * wm * dt
         if dash:
-            diss[i] -= dti * 0.5 * (omo + om[i]) * dt
+            diss[i] -= dti * 0.5 * (omo + omn) * dt
     if not drift:
         return 0.0
     xn = x[i] + vxn * dt
@@ -123,7 +125,7 @@ def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, f
     x[i] = xn
     y[i] = yn
     if rotate:  # otherwise om stays 0
-        th[i] += om[i] * dt
+        th[i] += omn * dt
     ddx = xn - x_ref[i]
     ddy = yn - y_ref[i]
     return ddx * ddx + ddy * ddy
