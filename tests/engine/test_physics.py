@@ -211,6 +211,49 @@ def test_no_force_without_overlap(gap_over_r: float) -> None:
     np.testing.assert_array_equal(s.y, [0.0, 0.0])
 
 
+@pytest.mark.parametrize(
+    ("friction_angle", "energy"), [(None, False), (None, True), (30.0, False), (30.0, True)]
+)
+def test_dashpot_does_not_act_across_a_gap(friction_angle: float | None, energy: bool) -> None:
+    """Two discs closing at 1 m/s across a gap of 0.02 r (listed: inside the skin), normal
+    dashpot 0.5 of critical, no gravity. Across the gap kn overlap - cn vn is -2500 + 4950 N:
+    positive, so a law that clipped only the sum at zero would push the discs apart before
+    they touch. For the 10 steps timed (the gap closes in 25) no force acts: both velocities
+    stay exactly what they were. Each of the step's pair laws: frictionless (no branch on
+    touching), frictional, each with and without the energy books."""
+    r, kn = 0.125, 1e6
+    gap = 0.02 * r
+    water = mat(
+        1000.0, kn, **({} if friction_angle is None else {"friction_angle": friction_angle})
+    )
+    s = make_stepper(
+        {
+            "materials": {"w": water},
+            "bodies": [
+                {
+                    "name": "b",
+                    "material": "w",
+                    "role": "water",
+                    "discs": [[0.0, 0.0, r], [2 * r + gap, 0.0, r]],
+                }
+            ],
+            "damping": {"local": {"normal": 0.5}},
+            "outputs": {"energy": energy},
+            "run": {"duration": 1.0, "gravity": 0.0, "turn_on": {"skip": True}},
+        },
+        dt=1e-4,
+    )
+    assert s.pairs.pair_j.size == 1
+    meff = 0.5 / s.inv_m[0]
+    assert 2 * 0.5 * math.sqrt(meff * kn) * 1.0 > kn * gap  # the dashpot would win
+    v0 = in_sorted_order(s, [0.5, -0.5])
+    s.vx[:] = v0
+    s.advance(10)
+    np.testing.assert_array_equal(s.vx, v0)
+    np.testing.assert_array_equal(s.vy, [0.0, 0.0])
+    assert s.x.max() - s.x.min() > 2 * r  # still apart
+
+
 # -- friction on a slope -------------------------------------------------------------------------
 
 
