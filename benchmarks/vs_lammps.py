@@ -23,11 +23,12 @@ What it does, in one run (documented in docs/performance.md):
    the bed at rest, and the bed set shearing against the right wall by a sideways body
    acceleration of 0.3 g from t = 0 (contacts load, open, close and slip). Timing runs only if
    all four pass.
-4. Timing: per size and core count, 5 repeats alternating the codes, each at least 5 s of loop
-   time (JIT compile and LAMMPS setup excluded; the engine's compile/cache load is reported
-   apart), NUMBA_NUM_THREADS=k against mpirun -np k. Reported: particle-steps/s (median, min),
-   ns per contact, contacts per disc, the ratio engine / LAMMPS of each pair of runs; the
-   memory bandwidth (a short triad) and the engine's compulsory bytes per particle-step.
+4. Timing: per size and core count, 5 repeats alternating the codes and the plans (frictional,
+   frictionless), each at least 5 s of loop time (JIT compile and LAMMPS setup excluded; the
+   engine's compile/cache load is reported apart), NUMBA_NUM_THREADS=k against mpirun -np k.
+   Reported: particle-steps/s (median, min), ns per contact, contacts per disc, the ratios
+   engine / LAMMPS and frictionless / frictional of each pair of runs; the memory bandwidth
+   (a short triad) and the engine's compulsory bytes per particle-step.
 
     python benchmarks/vs_lammps.py                       # all sizes, 1 and 2 cores
     python benchmarks/vs_lammps.py --sizes 10000 --cores 1 --repeats 1 --min-time 1  # quick
@@ -563,34 +564,59 @@ def timing(args: argparse.Namespace, tile: Bed, workdir: Path) -> None:
         write_data(bed, sub / "bed.data")
         bed_file = sub / "bed.npz"
         np.savez(bed_file, x=bed.x, y=bed.y, r=bed.r, width=bed.width, height=bed.height)
-        for frictional in (True, False):
-            for cores in args.cores:
-                # Calibrate: the step count that gives the faster code >= min_time of loop.
+        for cores in args.cores:
+            # Calibrate each plan: the step count that gives the faster code >= min_time.
+            steps = {}
+            for frictional in (True, False):
                 probe = max(20, int(2e6 / bed.n))
                 e0 = run_engine(bed_file, frictional, probe, cores)
                 l0 = run_lammps(sub, bed, frictional, probe, cores)
                 per_step = min(e0["loop"], l0["loop"]) / probe
-                steps = max(probe, int(math.ceil(args.min_time / per_step)))
-                eng, lam = [], []
-                for _ in range(args.repeats):  # alternate the codes
-                    eng.append(run_engine(bed_file, frictional, steps, cores))
-                    lam.append(run_lammps(sub, bed, frictional, steps, cores))
-                e_rate = [bed.n * steps / e["loop"] for e in eng]
-                l_rate = [bed.n * steps / x["loop"] for x in lam]
+                steps[frictional] = max(probe, int(math.ceil(args.min_time / per_step)))
+            # Alternate the codes and the plans, so that both ratios (engine / LAMMPS, and
+            # frictionless / frictional) are of runs taken side by side: on a shared machine
+            # the speed drifts by tens of percent over minutes.
+            eng: dict[bool, list[dict[str, float]]] = {True: [], False: []}
+            lam: dict[bool, list[dict[str, float]]] = {True: [], False: []}
+            for _ in range(args.repeats):
+                for frictional in (True, False):
+                    eng[frictional].append(
+                        run_engine(bed_file, frictional, steps[frictional], cores)
+                    )
+                    lam[frictional].append(
+                        run_lammps(sub, bed, frictional, steps[frictional], cores)
+                    )
+            rate = {}
+            for frictional in (True, False):
+                k = steps[frictional]
+                e_rate = [bed.n * k / e["loop"] for e in eng[frictional]]
+                l_rate = [bed.n * k / x["loop"] for x in lam[frictional]]
+                rate[frictional] = (e_rate, l_rate)
                 ratios = [a / b for a, b in zip(e_rate, l_rate, strict=True)]
-                last = eng[-1]
+                last = eng[frictional][-1]
                 ncontact = last["pairs"] + last["walls"]
-                ns_contact = 1e9 * statistics.median(e["loop"] for e in eng) / (steps * ncontact)
+                loop = statistics.median(e["loop"] for e in eng[frictional])
+                ns_contact = 1e9 * loop / (k * ncontact)
                 z = 2.0 * last["pairs"] / bed.n
                 gbs = statistics.median(e_rate) * last["bytes_ps"] / 1e9
                 print(
-                    f"{bed.n:>8} {'yes' if frictional else 'no':>4} {cores:>5} {steps:>6} "
+                    f"{bed.n:>8} {'yes' if frictional else 'no':>4} {cores:>5} {k:>6} "
                     f"{statistics.median(e_rate) / 1e6:>8.2f} ({min(e_rate) / 1e6:>6.2f}) "
                     f"{statistics.median(l_rate) / 1e6:>8.2f} ({min(l_rate) / 1e6:>6.2f}) "
                     f"{statistics.median(ratios):>9.2f} {min(ratios):>9.2f} {ns_contact:>10.1f} "
                     f"{z:>5.2f} {last['bytes_ps']:>6.0f} {gbs:>5.1f} {last['warm']:>6.2f}",
                     flush=True,
                 )
+            plan = [
+                [a / b for a, b in zip(rate[False][code], rate[True][code], strict=True)]
+                for code in (0, 1)
+            ]
+            print(
+                f"{'':>8} frictionless / frictional, per pair of runs, median (min): engine "
+                f"{statistics.median(plan[0]):.2f} ({min(plan[0]):.2f}), LAMMPS "
+                f"{statistics.median(plan[1]):.2f} ({min(plan[1]):.2f})",
+                flush=True,
+            )
     print(
         "Mps/s: million particle-steps per second, median (min) of the repeats; ratio: engine /"
         " LAMMPS per pair of runs; ns/contact: engine loop time per step and touching contact;"
