@@ -271,6 +271,8 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                         )  # fmt: skip
                     if k_track:
                         di += lost
+                    # Frictionless without books, a separated pair's zero share is added
+                    # anyway: a branch on touching, taken at random, cost more than the adds.
                     if (k_frictional or k_track) and not touch:
                         continue
                     if j < hi_u:  # the second disc's share (a later chunk's was taken above)
