@@ -13,22 +13,13 @@ is a wall-clock figure.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-_WAIT = os.environ.get("OMP_WAIT_POLICY")
 import vs_lammps as vl  # noqa: E402
-
-# vs_lammps sets PASSIVE for its parent process; this one runs the parallel step itself, so it
-# keeps the caller's policy (with PASSIVE a parallel region starts in tens of microseconds).
-if _WAIT is None:
-    del os.environ["OMP_WAIT_POLICY"]
-else:
-    os.environ["OMP_WAIT_POLICY"] = _WAIT
 
 
 def main() -> None:

@@ -15,7 +15,6 @@ wall-clock figure.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -24,15 +23,7 @@ import numba as nb
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-_WAIT = os.environ.get("OMP_WAIT_POLICY")
 import vs_lammps as vl  # noqa: E402
-
-# vs_lammps sets PASSIVE for its parent process; this one times parallel regions itself, so it
-# keeps the caller's policy (with PASSIVE a region started in 34-80 us instead of 1.5 us).
-if _WAIT is None:
-    del os.environ["OMP_WAIT_POLICY"]
-else:
-    os.environ["OMP_WAIT_POLICY"] = _WAIT
 
 from tsunami2d import contacts, integrate  # noqa: E402
 from tsunami2d.plan_key import StepPlan  # noqa: E402

@@ -62,9 +62,11 @@ sys.path.insert(0, str(HERE.parent / "engine"))
 # The timed engine worker gets the OpenMP wait policy asked for (default ACTIVE: threads spin
 # between parallel regions, the fastest on an idle machine); this parent only waits for it, and
 # with ACTIVE its own idle OpenMP threads (from the cross-check) would spin on a core the
-# worker needs: measured, 2-thread runs then came out slower than 1-thread ones.
+# worker needs: measured, 2-thread runs then came out slower than 1-thread ones. Only when run
+# as the script: a benchmark importing this module times its own parallel regions, and with
+# PASSIVE a region starts in 34-80 us instead of 1.5 us.
 WORKER_OMP_WAIT = os.environ.get("OMP_WAIT_POLICY", "ACTIVE")
-if "--engine-worker" not in sys.argv:
+if __name__ == "__main__" and "--engine-worker" not in sys.argv:
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
 
 if TYPE_CHECKING:
