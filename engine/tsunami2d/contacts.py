@@ -150,6 +150,23 @@ def pack_laws(
 
 
 @nb.njit(inline="always", **_JIT)
+def _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, mj, damped, mass_dashpot):
+    """pair_contact's result for a law with only its normal part and no energy books, without
+    a branch on touching: a separated pair's force is selected to 0."""
+    touch = d2 < rsum * rsum
+    d = math.sqrt(d2)
+    nx = dx / d
+    ny = dy / d
+    overlap = rsum - d
+    kn = law[mi, mj, KN]
+    vn = (vx[j] - vx[i]) * nx + (vy[j] - vy[i]) * ny
+    meff = 1.0 / (inv_m[i] + inv_m[j]) if damped else 0.0
+    fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
+    fn = fn if touch else 0.0
+    return touch, -fn * nx, -fn * ny, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@nb.njit(inline="always", **_JIT)
 def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
                  thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
                  hist):  # fmt: skip
@@ -177,11 +194,10 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     rj = r[j]
     rsum = ri + rj
     d2 = dx * dx + dy * dy
-    touch = not d2 >= rsum * rsum
-    # Only normal springs and no books: no branch on touching (taken at random, it cost more
-    # than the law), a separated pair's force is selected to 0 below.
-    branchless = not frictional and not track
-    if not touch and not branchless:
+    if not frictional and not track:
+        return _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, np.uint64(mat[j]),
+                            damped, mass_dashpot)  # fmt: skip
+    if d2 >= rsum * rsum:
         lost = 0.0
         if frictional:
             if track and hist[k] != 0.0:
@@ -199,8 +215,6 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     vn = rvx * nx + rvy * ny
     meff = 1.0 / (inv_m[i] + inv_m[j]) if damped else 0.0
     fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
-    if branchless:
-        fn = fn if touch else 0.0
     fs = 0.0
     fds = 0.0
     lost = 0.0
@@ -222,7 +236,7 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
         fdn = kn * overlap - fn
         dxk = fdn * nx - fds * ny
         dyk = fdn * ny + fds * nx
-    return touch, -fn * nx - fs * ny, -fn * ny + fs * nx, fs, lost, dxk, dyk, fds
+    return True, -fn * nx - fs * ny, -fn * ny + fs * nx, fs, lost, dxk, dyk, fds
 
 
 @nb.njit(parallel=True, **_JIT)
