@@ -152,7 +152,8 @@ def pack_laws(
 @nb.njit(inline="always", **_JIT)
 def _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, mj, damped, mass_dashpot):
     """pair_contact's result for a law with only its normal part and no energy books, without
-    a branch on touching: a separated pair's force is selected to 0."""
+    a branch on touching: a separated pair's force is selected to 0. Its own function: folded
+    into pair_contact as a select, the frictionless step was 10 % slower (docs/performance.md)."""
     touch = d2 < rsum * rsum
     d = math.sqrt(d2)
     nx = dx / d
