@@ -218,7 +218,7 @@ def test_dashpot_does_not_act_across_a_gap(friction_angle: float | None, energy:
     """Two discs closing at 1 m/s across a gap of 0.02 r (listed: inside the skin), normal
     dashpot 0.5 of critical, no gravity. Across the gap kn overlap - cn vn is -2500 + 4950 N:
     positive, so a law that clipped only the sum at zero would push the discs apart before
-    they touch. For the 10 steps timed (the gap closes in 25) no force acts: both velocities
+    they touch. For the 10 steps run (the gap closes in 25) no force acts: both velocities
     stay exactly what they were. Each of the step's pair laws: frictionless (no branch on
     touching), frictional, each with and without the energy books."""
     r, kn = 0.125, 1e6
