@@ -569,8 +569,8 @@ def timing(args: argparse.Namespace, tile: Bed, workdir: Path) -> None:
         for cores in args.cores:
             # Calibrate each plan: the step count that gives the faster code >= min_time.
             steps = {}
+            probe = max(20, int(2e6 / bed.n))
             for frictional in (True, False):
-                probe = max(20, int(2e6 / bed.n))
                 e0 = run_engine(bed_file, frictional, probe, cores)
                 l0 = run_lammps(sub, bed, frictional, probe, cores)
                 per_step = min(e0["loop"], l0["loop"]) / probe
