@@ -4,11 +4,13 @@ bed (benchmarks/vs_lammps.py), then the whole step, in microseconds per step.
     NUMBA_NUM_THREADS=1 python benchmarks/step_profile.py --discs 100000
     NUMBA_NUM_THREADS=2 OMP_WAIT_POLICY=ACTIVE python benchmarks/step_profile.py --discs 100000
 
-Passes (integrate.run_steps): ``cross`` (pairs between chunks, serial), ``elements`` (disc-element
-contacts), ``sweep`` (integrate.scan_step: pair forces, kick, drift), and ``step`` (Stepper.advance,
-list rebuilds included). Each pass is called in a compiled loop with the state frozen (no drift),
-so its figure excludes Python call overhead; ``+ drift`` is the sweep moving the discs, as in a
-step, and ``all three`` the three passes in a step's order. Best of 3. Run it alone: it is a
+Passes (integrate.run_steps): ``cross`` (pairs between chunks), ``sweep`` (integrate.scan_step:
+pair and element contacts, kick, drift), and ``step`` (Stepper.advance, list rebuilds included).
+``elements`` is the disc-element contacts on their own, as a parallel pass
+(contacts.element_contacts): what they cost, though the step evaluates them inside the sweep.
+Each pass is called in a compiled loop with the state frozen (no drift), so its figure excludes
+Python call overhead; ``+ drift`` is the sweep moving the discs, as in a step, and ``both`` the
+cross pairs and the drifting sweep in a step's order. Best of 3. Run it alone: it is a
 wall-clock figure.
 """
 
@@ -40,17 +42,18 @@ def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, fricti
             integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, law,
                                   1.0, dt, frictional, True, False, False, True, hist,
                                   cf)  # fmt: skip
-        if which == 1 or which == 4:
+        if which == 1:
             contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart,
                                       eelem, corners, ecen, evel, eom, emat, law, 1.0, dt,
                                       frictional, True, False, False, False, True, ehist, efx,
                                       efy, eqx, eqy, diss, work, ecf)  # fmt: skip
         if which >= 2:
-            integrate.scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx,
-                                vy, om, r, inv_m, inv_i, mat, free, kax, kay, row_start, pair_j,
-                                hist, tsum, dsum, estart, law, 1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0,
-                                plan, which >= 3, False, vxp, vyp, omp, xr, yr, diss, work,
-                                disp2)  # fmt: skip
+            elems = (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy)
+            integrate.scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r,
+                                inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum,
+                                dsum, estart, elems, frictional, False, law, 1.0, dt, 0.0, -1.0,
+                                1.0, 0.0, 0.0, plan, which >= 3, False, vxp, vyp, omp, xr, yr,
+                                diss, work, disp2)  # fmt: skip
 
 
 def main() -> None:
@@ -74,7 +77,8 @@ def main() -> None:
           s.pairs.row_start, s.pairs.pair_j, s.hist, cand.start, cand.elem, s.corners, s.ecen,
           s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy, s.eqx, s.eqy, s.vxp, s.vyp, s.omp,
           s.x_ref, s.y_ref, s.diss, s.work)  # fmt: skip
-    cf, tsum, dsum, edisc, ecf = s.scratch
+    cf, tsum, dsum, edisc = s.scratch
+    ecf = np.zeros((cand.elem.size, contacts.ELEMENT_COLUMNS))
     plan = StepPlan.of(frictional=fric, rotate=fric, damped=True, track=False, mass_dashpot=True)
     args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric, plan)
     reps = max(20, int(3e7 / s.n))
@@ -87,7 +91,7 @@ def main() -> None:
         (1, "elements"),
         (2, "sweep"),
         (3, "+ drift"),
-        (4, "all three"),
+        (4, "both"),
     ):
         # The drifting rows move the discs on frozen lists: each timed call starts from, and
         # is put back to, the same state, so no row (nor the step after) runs on stale lists.

@@ -276,9 +276,9 @@ def bytes_per_particle_step(s: Stepper) -> float:
     b += n * ((2 * 2 * f8 + f8) if fric else 0)
     # Per listed pair: pair_j read; hist read and written when frictional.
     b += npair * (4 + (2 * f8 if fric else 0))
-    # Per element candidate: eelem read, its row of ecf written by element_contacts and read
-    # by the scan, ehist read and written when frictional, efx..eqy written when stored.
-    b += ncand * (4 + 2 * 6 * f8 + (2 * f8 if fric else 0) + 4 * f8 * s.store_element_forces)
+    # Per element candidate (evaluated in the scan): eelem read, ehist read and written when
+    # frictional, efx..eqy written when stored.
+    b += ncand * (4 + (2 * f8 if fric else 0) + 4 * f8 * s.store_element_forces)
     return b / n
 
 

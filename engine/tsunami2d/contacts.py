@@ -342,18 +342,90 @@ def closest_on_quad(px, py, c):
 ELEMENT_COLUMNS = 6
 
 
+@nb.njit(inline="always", **_JIT)
+def element_contact(k, i, ri, mi, x, y, vx, vy, om, inv_m, eelem, corners, ecen, evel, eom, emat,
+                    law, env_n, env_sig, env_tau, thickness, dt, flags, ehist, efx, efy, eqx, eqy,
+                    diss, work):  # fmt: skip
+    """Element candidate k of disc i (radius ri m, material mi): (fx, fy, tq, dfx, dfy, dtq),
+    the force on the disc (N, N m) and, with ``dash``, its dashpot part (defined as in
+    :func:`pair_contact`); zeros when not touching. Updates the shear spring ehist[k]; with
+    ``store``, keeps the force on the disc and its point for wall-force recorders (efx, efy,
+    eqx, eqy; zero force when not touching). With ``track``, adds to ``work[i]`` the work
+    moving elements do on the disc (J) and to ``diss[i]`` the slip, the dropped springs and
+    the element's share of the dashpots' power (at the element's velocity at t_n, as its work
+    is booked); the disc's share is booked by the kick with its mean velocity. ``flags`` =
+    (frictional, damped, track, store, dash, mass_dashpot): a tuple, as a call of more than 30
+    arguments is compiled as f(*args), which numba cannot inline."""
+    frictional, damped, track, store, dash, mass_dashpot = flags
+    e = np.uint64(eelem[k])
+    dist, nx, ny, qx, qy = closest_on_quad(x[i], y[i], corners[e])
+    overlap = ri - dist
+    if overlap <= 0.0:
+        if track and frictional and ehist[k] != 0.0:
+            diss[i] += unloaded(ehist[k], law[mi, np.uint64(emat[e]), KS])
+        ehist[k] = 0.0
+        if store:
+            efx[k] = 0.0
+            efy[k] = 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    me = np.uint64(emat[e])
+    kn = law[mi, me, KN]
+    # Element velocity at the contact point (rigid motion about its centre).
+    wvx = evel[e, 0] - eom[e] * (qy - ecen[e, 1])
+    wvy = evel[e, 1] + eom[e] * (qx - ecen[e, 0])
+    rvx = vx[i] - wvx
+    rvy = vy[i] - wvy
+    vn = rvx * nx + rvy * ny
+    meff = (1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0) if damped else 0.0
+    fn = normal_force(kn, overlap, vn, meff, law[mi, me, ZN], damped, mass_dashpot)
+    fs = 0.0
+    fds = 0.0
+    if frictional:
+        # Tangential slip of the disc's contact point relative to the element.
+        vt = -rvx * ny + rvy * nx - ri * om[i]
+        ks = law[mi, me, KS]
+        cs = dashpot(law[mi, me, ZS], meff, ks, mass_dashpot) if damped else 0.0
+        fmax = shear_strength(fn, ri, thickness, law[mi, me, MU], law[mi, me, COH],
+                              env_n[mi, me], env_sig[mi, me], env_tau[mi, me],
+                              True)  # fmt: skip
+        s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
+        ehist[k] = s_new
+        # The spring resists the disc's slip: force on the disc is -fs along t.
+        fs = -fsr
+        fds = s_new - fsr
+        if track:
+            diss[i] += lost
+    dxk = 0.0
+    dyk = 0.0
+    dtk = 0.0
+    if dash:
+        # Dashpot part of the force on the disc: -fdn n + fds t (torque -r fds).
+        fdn = kn * overlap - fn
+        dxk = -fdn * nx - fds * ny
+        dyk = -fdn * ny + fds * nx
+        dtk = -ri * fds
+        # The element takes the opposite force at q: its share of the dashpot's power.
+        diss[i] += (dxk * wvx + dyk * wvy) * dt
+    fxk = fn * nx - fs * ny
+    fyk = fn * ny + fs * nx
+    if store:
+        efx[k] = fxk
+        efy[k] = fyk
+        eqx[k] = qx
+        eqy[k] = qy
+    if track:
+        work[i] += (fxk * wvx + fyk * wvy) * dt
+    return fxk, fyk, -ri * fs, dxk, dyk, dtk
+
+
 @nb.njit(parallel=True, **_JIT)
 def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel,
                      eom, emat, laws, thickness, dt, frictional, damped, track, store, dash,
                      mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf):  # fmt: skip
-    """The element contacts of the discs ``edisc`` (those with candidates): ecf[k] = (fx, fy,
-    tq, dfx, dfy, dtq) of candidate k, the force on the disc (N, N m) and, with ``dash``, its
-    dashpot part (defined as in :func:`pair_contact`); zero when not touching. The step adds
-    them to each disc's sum in candidate order. With ``store``, keeps each contact's force on
-    the disc and its point for wall-force recorders. With ``track``, adds to ``work[i]`` the
-    work moving elements do on the disc (J) and to ``diss[i]`` the slip, the dropped springs
-    and the element's share of the dashpots' power (at the element's velocity at t_n, as its
-    work is booked); the disc's share is booked by the kick with its mean velocity."""
+    """The element contacts (:func:`element_contact`) of the discs ``edisc`` (those with
+    candidates) on their own, in parallel: ecf[k] = (fx, fy, tq, dfx, dfy, dtq) of candidate
+    k. (The step evaluates them inside its pass over the discs:
+    :func:`tsunami2d.integrate.scan_step`.)"""
     law, env_n, env_sig, env_tau = laws
     for m in nb.prange(edisc.size):
         # Unsigned indices: no negative-index wraparound on each array access.
@@ -361,68 +433,18 @@ def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corn
         ri = r[i]
         mi = np.uint64(mat[i])
         for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
-            for col in range(ELEMENT_COLUMNS):
-                ecf[k, col] = 0.0
-            e = np.uint64(eelem[k])
-            dist, nx, ny, qx, qy = closest_on_quad(x[i], y[i], corners[e])
-            overlap = ri - dist
-            if overlap <= 0.0:
-                if track and frictional and ehist[k] != 0.0:
-                    diss[i] += unloaded(ehist[k], law[mi, np.uint64(emat[e]), KS])
-                ehist[k] = 0.0
-                if store:
-                    efx[k] = 0.0
-                    efy[k] = 0.0
-                continue
-            me = np.uint64(emat[e])
-            kn = law[mi, me, KN]
-            # Element velocity at the contact point (rigid motion about its centre).
-            wvx = evel[e, 0] - eom[e] * (qy - ecen[e, 1])
-            wvy = evel[e, 1] + eom[e] * (qx - ecen[e, 0])
-            rvx = vx[i] - wvx
-            rvy = vy[i] - wvy
-            vn = rvx * nx + rvy * ny
-            meff = (1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0) if damped else 0.0
-            fn = normal_force(kn, overlap, vn, meff, law[mi, me, ZN], damped, mass_dashpot)
-            fs = 0.0
-            fds = 0.0
-            if frictional:
-                # Tangential slip of the disc's contact point relative to the element.
-                vt = -rvx * ny + rvy * nx - ri * om[i]
-                ks = law[mi, me, KS]
-                cs = dashpot(law[mi, me, ZS], meff, ks, mass_dashpot) if damped else 0.0
-                fmax = shear_strength(fn, ri, thickness, law[mi, me, MU], law[mi, me, COH],
-                                      env_n[mi, me], env_sig[mi, me], env_tau[mi, me],
-                                      True)  # fmt: skip
-                s_new, fsr, lost = shear_update(ehist[k], vt, dt, ks, cs, fmax)
-                ehist[k] = s_new
-                # The spring resists the disc's slip: force on the disc is -fs along t.
-                fs = -fsr
-                fds = s_new - fsr
-                if track:
-                    diss[i] += lost
-            if dash:
-                # Dashpot part of the force on the disc: -fdn n + fds t (torque -r fds).
-                fdn = kn * overlap - fn
-                dxk = -fdn * nx - fds * ny
-                dyk = -fdn * ny + fds * nx
-                ecf[k, 3] = dxk
-                ecf[k, 4] = dyk
-                ecf[k, 5] = -ri * fds
-                # The element takes the opposite force at q: its share of the dashpot's power.
-                diss[i] += (dxk * wvx + dyk * wvy) * dt
-            fxk = fn * nx - fs * ny
-            fyk = fn * ny + fs * nx
-            ecf[k, 0] = fxk
-            ecf[k, 1] = fyk
-            ecf[k, 2] = -ri * fs
-            if store:
-                efx[k] = fxk
-                efy[k] = fyk
-                eqx[k] = qx
-                eqy[k] = qy
-            if track:
-                work[i] += (fxk * wvx + fyk * wvy) * dt
+            a0, a1, a2, a3, a4, a5 = element_contact(
+                k, i, ri, mi, x, y, vx, vy, om, inv_m, eelem, corners, ecen, evel, eom, emat,
+                law, env_n, env_sig, env_tau, thickness, dt,
+                (frictional, damped, track, store, dash, mass_dashpot), ehist, efx, efy, eqx,
+                eqy, diss, work,
+            )  # fmt: skip
+            ecf[k, 0] = a0
+            ecf[k, 1] = a1
+            ecf[k, 2] = a2
+            ecf[k, 3] = a3
+            ecf[k, 4] = a4
+            ecf[k, 5] = a5
 
 
 @nb.njit(**_JIT)

@@ -159,10 +159,10 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
         cf[q, 7] = 1.0 if touch else 0.0
 
 
-def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
-              inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
-              thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev, vxp, vyp,
-              omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
+              mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems,
+              frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan,
+              drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
     """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
 
     Within a chunk discs are taken in index order. The half list has j > i, so when disc i's
@@ -172,8 +172,10 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
     ``tsum`` (n, 3: fx, fy, torque) as they go. Evaluated before the scan: the pairs reaching
     a later chunk (:func:`cross_pairs`, rows of ``cf``: chunk c's are xstart[c]..xstart[c+1]
     in scan order; inc[instart[c]:instart[c+1]] are those whose second disc is in chunk c,
-    ascending), and the element contacts (``ecf``, per candidate:
-    :func:`tsunami2d.contacts.element_contacts`).
+    ascending). A disc's element contacts are evaluated at its turn, before it moves
+    (:func:`tsunami2d.contacts.element_contact`; ``elems`` = (eelem, corners, ecen, evel, eom,
+    emat, ehist, efx, efy, eqx, eqy) of :func:`run_steps`, ``frictional_e``: shear springs
+    on them, ``store``: their forces kept for the wall recorders).
 
     A disc's force is (its own row in list order, then its element contacts in candidate
     order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
@@ -187,10 +189,11 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy
 
 
 @overload(scan_step, jit_options=_PARALLEL_JIT)
-def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
-                        inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
-                        estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift,
-                        save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m,
+                        inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart,
+                        elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
+                        alpha_loc, plan, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss,
+                        work, out_disp2):  # fmt: skip
     # The plan's terms twice over: as constants of this closure for the pass's own branches,
     # pruned before typing (a cold compile of the seed case 23.5 s against 30-33 s without),
     # and decoded by term_on inside the parallel body for the inlined laws and kick (the
@@ -204,11 +207,12 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
     k_track = bool(plan.bits & TRACK)
     k_dash = k_track and bool(plan.bits & DAMPED)
 
-    def impl(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r, inv_m,
-             inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, laws,
-             thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev, vxp, vyp,
-             omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+    def impl(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i, mat,
+             free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems, frictional_e,
+             store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev,
+             vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
         law, env_n, env_sig, env_tau = laws
+        eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
         h = 0.5 * alpha_g * dt
         coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
         for c in nb.prange(bounds.size - 1):
@@ -222,6 +226,7 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
             curved = term_on(plan, CURVED)
             dash = track and damped
             flags = (rotate, drift, save_prev, track, dash)
+            eflags = (frictional_e, damped, track, store, dash, mass_dashpot)
             lo = bounds[c]
             hi = bounds[c + 1]
             for m in range(instart[c], instart[c + 1]):
@@ -292,17 +297,24 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, 
                         dxi += dxk
                         dyi += dyk
                         dti += ri * fds
+                # The element contacts: booked to diss[i] before the pairs' losses, as the
+                # pass of their own did that this replaces (one parallel region less a step).
+                for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
+                    efk, egk, etk, edk, eek, ehk = contacts.element_contact(
+                        k, i, ri, np.uint64(mat[i]), x, y, vx, vy, om, inv_m, eelem, corners,
+                        ecen, evel, eom, emat, law, env_n, env_sig, env_tau, thickness, dt,
+                        eflags, ehist, efx, efy, eqx, eqy, diss, work,
+                    )  # fmt: skip
+                    fxi += efk
+                    fyi += egk
+                    if k_rotate:
+                        tqi += etk
+                    if k_dash:
+                        dxi += edk
+                        dyi += eek
+                        dti += ehk
                 if k_track:
                     diss[i] += di
-                for k in range(estart[i], estart[i + 1]):
-                    fxi += ecf[k, 0]
-                    fyi += ecf[k, 1]
-                    if k_rotate:
-                        tqi += ecf[k, 2]
-                    if k_dash:
-                        dxi += ecf[k, 3]
-                        dyi += ecf[k, 4]
-                        dti += ecf[k, 5]
                 fxi = fxi + tsum[i, 0]
                 fyi = fyi + tsum[i, 1]
                 tsum[i, 0] = 0.0  # ready for the next step
@@ -431,7 +443,7 @@ def run_steps(
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
     pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
     = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.neighbors.split_chunks`;
-    ``scratch`` = (cf, tsum, dsum, edisc, ecf), the stepper's buffers for this list build
+    ``scratch`` = (cf, tsum, dsum, edisc), the stepper's buffers for this list build
     (:meth:`tsunami2d.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
     Returns (steps done, drift pending, lists stale): it stops early, before computing forces
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
@@ -447,7 +459,8 @@ def run_steps(
     gy = -g
     # The dashpots' books (see _kick): only when the budget is tracked and dashpots exist.
     dash = track and damped
-    cf, tsum, dsum, edisc, ecf = scratch
+    cf, tsum, dsum, edisc = scratch
+    elems = (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy)
     wgeo, wacc, wbin, wnow = walls
     e2 = 0.0
     done = 0
@@ -469,21 +482,16 @@ def run_steps(
         if xk.size:
             cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
                         frictional, damped, track, dash, mass_dashpot, hist, cf)  # fmt: skip
-        if edisc.size:
-            contacts.element_contacts(
-                edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corners, ecen, evel, eom,
-                emat, laws, thickness, dt, frictional_e, damped, track, store, dash,
-                mass_dashpot, ehist, efx, efy, eqx, eqy, diss, work, ecf,
-            )  # fmt: skip
+        hold = stop_before_drift and done == nsteps - 1
+        scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
+                  mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems,
+                  frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
+                  plan, not hold, hold, vxp, vyp, omp, x_ref, y_ref, diss, work,
+                  disp2)  # fmt: skip
         if store and wgeo.shape[0] > 0:
             # Every step counts, with contacts or none: the recorder divides by the count.
-            wall_loads.accumulate_walls(edisc, estart, eelem, ecf, eqx, eqy, wgeo, wacc, wbin,
-                                        wnow)  # fmt: skip
-        hold = stop_before_drift and done == nsteps - 1
-        scan_step(bounds, xstart, instart, inc, xk, cf, edisc, ecf, x, y, th, vx, vy, om, r,
-                  inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum,
-                  estart, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, not hold,
-                  hold, vxp, vyp, omp, x_ref, y_ref, diss, work, disp2)  # fmt: skip
+            wall_loads.accumulate_walls(edisc, estart, eelem, efx, efy, eqx, eqy, wgeo, wacc,
+                                        wbin, wnow)  # fmt: skip
         done += 1
         if hold:
             drift_pending = True

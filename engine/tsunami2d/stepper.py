@@ -234,15 +234,14 @@ class Stepper:
         else:
             self.ehist = np.zeros(nc)
         # Scratch of the step (integrate.run_steps), sized for these lists: the cross pairs'
-        # and the element contacts' rows, the partners' force sums (and their dashpot parts when
-        # the books are kept; both left zero by every step), the discs with element candidates.
+        # rows, the partners' force sums (and their dashpot parts when the books are kept; both
+        # left zero by every step), the discs with element candidates.
         self.scratch = (
             np.zeros((self.chunks.xk.size, integrate.CROSS_COLUMNS)),
             # Without rotation no torque is summed: rows of 2 pack the partners' sums denser.
             np.zeros((self.n, 3 if self.rotate else 2)),
             np.zeros((self.n if self.track else 0, 3)),
             np.flatnonzero(self.cand.start[1:] > self.cand.start[:-1]),
-            np.zeros((nc, contacts.ELEMENT_COLUMNS)),
         )
         self.efx = np.zeros(nc)
         self.efy = np.zeros(nc)

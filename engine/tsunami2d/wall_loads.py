@@ -43,11 +43,12 @@ _JIT: dict[str, Any] = {"cache": True, "nogil": True}
 
 
 @nb.njit(**_JIT)
-def accumulate_walls(edisc, estart, eelem, ecf, eqx, eqy, wgeo, wacc, wbin, wnow):
+def accumulate_walls(edisc, estart, eelem, efx, efy, eqx, eqy, wgeo, wacc, wbin, wnow):
     """Add one force evaluation to the accumulators of the recorded elements.
 
-    ``edisc``: discs with element candidates; ``estart``/``eelem``: their candidates; ``ecf[k,
-    0:2]``: force on the disc of candidate k (N), at the contact point (eqx[k], eqy[k]) m.
+    ``edisc``: discs with element candidates; ``estart``/``eelem``: their candidates;
+    ``efx[k]``, ``efy[k]``: force on the disc of candidate k (N, zero when not touching), at the
+    contact point (eqx[k], eqy[k]) m.
     ``wgeo``/``wacc``: per element, columns as named in this module; ``wbin`` (ne, nbins): sums of
     the face push per height bin (N); ``wnow`` (ne, 3): scratch for this step's Fx, Fy, M."""
     ne = wgeo.shape[0]
@@ -61,8 +62,8 @@ def accumulate_walls(edisc, estart, eelem, ecf, eqx, eqy, wgeo, wacc, wbin, wnow
             e = np.uint64(eelem[k])
             if wgeo[e, GEO_ON] == 0.0:
                 continue
-            fx = -ecf[k, 0]
-            fy = -ecf[k, 1]
+            fx = -efx[k]
+            fy = -efy[k]
             if fx == 0.0 and fy == 0.0:
                 continue
             wnow[e, 0] += fx
