@@ -275,7 +275,7 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
             diss[i] += di
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(**_JIT)
 def _nearest_edge(px, py, c):
     """(signed distance, nx, ny) of point p to the edge line of CCW quad c (4,2) it is
     furthest in front of (the least deep, for a point inside), with that edge's unit normal."""

@@ -15,6 +15,7 @@ no damping the energy (with KE = m v(n-1/2).v(n+1/2)/2) shows no secular drift.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -33,6 +34,12 @@ from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, S
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 # The fused pass, compiled per plan inside the (cached) step loop that calls it.
 _PARALLEL_JIT: Any = {"parallel": True, "nogil": True, "fastmath": FASTMATH}
+# A chunk's sweep, a plain function called from the parallel loop. Without the reference
+# counts of its arrays (_nrt off: it allocates nothing; each inlined law's array arguments were
+# counted up and down, atomically, per pair) and without Python's division checks (NaN, caught
+# by the watchdog, instead of an exception), as inside the parallel loop: with either, the step
+# was 2-3 times slower.
+_CHUNK_JIT: Any = {"nogil": True, "fastmath": FASTMATH, "error_model": "numpy", "_nrt": False}
 
 
 @nb.njit(inline="always", **_JIT)
@@ -194,149 +201,184 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, 
                         elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
                         alpha_loc, plan, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss,
                         work, out_disp2):  # fmt: skip
-    # The plan's terms twice over: as constants of this closure for the pass's own branches,
-    # pruned before typing (a cold compile of the seed case 23.5 s against 30-33 s without),
-    # and decoded by term_on inside the parallel body for the inlined laws and kick (the
-    # closure's constants reach the threads' code as run-time arguments: the parallel loop
-    # hoists them out of its body, and the step was then as slow as with run-time flags).
     if not isinstance(plan, StepPlanType):
         return None
-    # For the pass's own branches: pruned before typing.
-    k_frictional = bool(plan.bits & FRICTIONAL)
-    k_rotate = bool(plan.bits & ROTATE)
-    k_track = bool(plan.bits & TRACK)
-    k_dash = k_track and bool(plan.bits & DAMPED)
+    sweep_chunk = chunk_sweep(plan.bits)
 
     def impl(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i, mat,
              free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems, frictional_e,
              store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev,
              vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
-        law, env_n, env_sig, env_tau = laws
-        eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
         h = 0.5 * alpha_g * dt
         coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
+        chunk = (bounds, xstart, instart, inc, xk, cf)
+        state = (x, y, th, vx, vy, om)
+        props = (r, inv_m, inv_i, mat, free, kax, kay)
+        lists = (row_start, pair_j, hist, tsum, dsum, estart)
+        books = (vxp, vyp, omp, x_ref, y_ref, diss, work)
+        # The parallel body is one call: a chunk's sweep is compiled as a plain function, not
+        # as part of the parallel loop, whose passes took seconds longer over the same code
+        # (cold compile of the bed's step 19 s against 26 s). c as int64: the loop types its
+        # index unsigned in the threads' code, which would compile a second signature.
         for c in nb.prange(bounds.size - 1):
-            # For the inlined laws and kick: constants inside the threads' code (the
-            # closure's would be hoisted out of the parallel body as run-time arguments).
-            frictional = term_on(plan, FRICTIONAL)
-            rotate = term_on(plan, ROTATE)
-            damped = term_on(plan, DAMPED)
-            track = term_on(plan, TRACK)
-            mass_dashpot = term_on(plan, MASS_DASHPOT)
-            curved = term_on(plan, CURVED)
-            dash = track and damped
-            flags = (rotate, drift, save_prev, track, dash)
-            eflags = (frictional_e, damped, track, store, dash, mass_dashpot)
-            lo = bounds[c]
-            hi = bounds[c + 1]
-            for m in range(instart[c], instart[c + 1]):
-                q = inc[m]
-                if cf[q, 7] == 0.0:
-                    continue  # not touching: adds nothing
-                j = pair_j[xk[q]]
-                tsum[j, 0] -= cf[q, 0]
-                tsum[j, 1] -= cf[q, 1]
-                if k_frictional and k_rotate:
-                    tsum[j, 2] += r[j] * cf[q, 2]
-                if k_dash:
-                    dsum[j, 0] -= cf[q, 4]
-                    dsum[j, 1] -= cf[q, 5]
-                    dsum[j, 2] += r[j] * cf[q, 6]
-            p = xstart[c]
-            dmax = 0.0
-            # Unsigned disc and pair indices: numba then skips the negative-index wraparound
-            # on each array access (a sixth of a frictional step's time).
-            hi_u = np.uint64(hi)
-            for i in range(np.uint64(lo), hi_u):
-                ri = r[i]
-                fxi = 0.0
-                fyi = 0.0
-                tqi = 0.0
-                di = 0.0
-                dxi = 0.0
-                dyi = 0.0
-                dti = 0.0
-                for k in range(np.uint64(row_start[i]), np.uint64(row_start[i + 1])):
-                    j = np.uint64(pair_j[k])
-                    if j >= hi_u:
-                        touch = cf[p, 7] != 0.0
-                        fxk = cf[p, 0]
-                        fyk = cf[p, 1]
-                        fs = cf[p, 2]
-                        lost = cf[p, 3]
-                        dxk = cf[p, 4]
-                        dyk = cf[p, 5]
-                        fds = cf[p, 6]
-                        p += 1
-                    else:
-                        touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
-                            k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                            thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
-                            hist,
-                        )  # fmt: skip
-                    if k_track:
-                        di += lost
-                    # Frictionless without books, a separated pair's zero share is added
-                    # anyway: a branch on touching, taken at random, cost more than the adds.
-                    if (k_frictional or k_track) and not touch:
-                        continue
-                    if j < hi_u:  # the second disc's share (a later chunk's was taken above)
-                        tsum[j, 0] -= fxk
-                        tsum[j, 1] -= fyk
-                        if k_frictional and k_rotate:
-                            tsum[j, 2] += r[j] * fs
-                        if k_dash:
-                            dsum[j, 0] -= dxk
-                            dsum[j, 1] -= dyk
-                            dsum[j, 2] += r[j] * fds
-                    fxi += fxk
-                    fyi += fyk
-                    if k_rotate:  # torques are only read to turn the discs
-                        tqi += ri * fs
-                    if k_dash:
-                        dxi += dxk
-                        dyi += dyk
-                        dti += ri * fds
-                # The element contacts: booked to diss[i] before the pairs' losses, as the
-                # pass of their own did that this replaces (one parallel region less a step).
-                for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
-                    efk, egk, etk, edk, eek, ehk = contacts.element_contact(
-                        k, i, ri, np.uint64(mat[i]), x, y, vx, vy, om, inv_m, eelem, corners,
-                        ecen, evel, eom, emat, law, env_n, env_sig, env_tau, thickness, dt,
-                        eflags, ehist, efx, efy, eqx, eqy, diss, work,
-                    )  # fmt: skip
-                    fxi += efk
-                    fyi += egk
-                    if k_rotate:
-                        tqi += etk
-                    if k_dash:
-                        dxi += edk
-                        dyi += eek
-                        dti += ehk
-                if k_track:
-                    diss[i] += di
-                fxi = fxi + tsum[i, 0]
-                fyi = fyi + tsum[i, 1]
-                tsum[i, 0] = 0.0  # ready for the next step
-                tsum[i, 1] = 0.0
-                if k_rotate:
-                    tqi = tqi + tsum[i, 2]
-                    tsum[i, 2] = 0.0
-                if k_dash:
-                    dxi = dxi + dsum[i, 0]
-                    dyi = dyi + dsum[i, 1]
-                    dti = dti + dsum[i, 2]
-                    dsum[i, 0] = 0.0
-                    dsum[i, 1] = 0.0
-                    dsum[i, 2] = 0.0
-                d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i,
-                           free, kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
-                           flags)  # fmt: skip
-                if d2 > dmax:
-                    dmax = d2
-            out_disp2[c] = dmax
+            out_disp2[c] = sweep_chunk(np.int64(c), chunk, state, props, lists, elems,
+                                       frictional_e, store, laws, thickness, coef, plan, drift,
+                                       save_prev, books)  # fmt: skip
 
     return impl
+
+
+@functools.cache
+def chunk_sweep(bits: int) -> Any:
+    """The sweep of one chunk of :func:`scan_step` for the plan ``bits``, a compiled function
+
+        sweep(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
+              plan, drift, save_prev, books) -> the chunk's largest squared displacement
+              since the lists were built, m^2
+
+    (scan_step's arguments grouped in tuples: ``chunk`` = (bounds, xstart, instart, inc, xk,
+    cf), ``state`` = (x, y, th, vx, vy, om), ``props`` = (r, inv_m, inv_i, mat, free, kax,
+    kay), ``lists`` = (row_start, pair_j, hist, tsum, dsum, estart), ``books`` = (vxp, vyp,
+    omp, x_ref, y_ref, diss, work), ``coef`` of :func:`_kick`). A dispatcher of its own per
+    plan: as an overload it was compiled twice, once for typing the parallel loop and once
+    for its threads' code (5 s each)."""
+    # The plan's terms twice over: as constants of this closure for the pass's own branches,
+    # pruned before typing (a cold compile of the seed case 23.5 s against 30-33 s without),
+    # and decoded by term_on for the inlined laws and kick.
+    k_frictional = bool(bits & FRICTIONAL)
+    k_rotate = bool(bits & ROTATE)
+    k_track = bool(bits & TRACK)
+    k_dash = k_track and bool(bits & DAMPED)
+
+    def impl(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
+             plan, drift, save_prev, books):  # fmt: skip
+        bounds, xstart, instart, inc, xk, cf = chunk
+        x, y, th, vx, vy, om = state
+        r, inv_m, inv_i, mat, free, kax, kay = props
+        row_start, pair_j, hist, tsum, dsum, estart = lists
+        vxp, vyp, omp, x_ref, y_ref, diss, work = books
+        law, env_n, env_sig, env_tau = laws
+        eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
+        dt = coef[3]
+        frictional = term_on(plan, FRICTIONAL)
+        rotate = term_on(plan, ROTATE)
+        damped = term_on(plan, DAMPED)
+        track = term_on(plan, TRACK)
+        mass_dashpot = term_on(plan, MASS_DASHPOT)
+        curved = term_on(plan, CURVED)
+        dash = track and damped
+        flags = (rotate, drift, save_prev, track, dash)
+        eflags = (frictional_e, damped, track, store, dash, mass_dashpot)
+        lo = bounds[c]
+        hi = bounds[c + 1]
+        for m in range(instart[c], instart[c + 1]):
+            q = inc[m]
+            if cf[q, 7] == 0.0:
+                continue  # not touching: adds nothing
+            j = pair_j[xk[q]]
+            tsum[j, 0] -= cf[q, 0]
+            tsum[j, 1] -= cf[q, 1]
+            if k_frictional and k_rotate:
+                tsum[j, 2] += r[j] * cf[q, 2]
+            if k_dash:
+                dsum[j, 0] -= cf[q, 4]
+                dsum[j, 1] -= cf[q, 5]
+                dsum[j, 2] += r[j] * cf[q, 6]
+        p = xstart[c]
+        dmax = 0.0
+        # Unsigned disc and pair indices: numba then skips the negative-index wraparound
+        # on each array access (a sixth of a frictional step's time).
+        hi_u = np.uint64(hi)
+        for i in range(np.uint64(lo), hi_u):
+            ri = r[i]
+            fxi = 0.0
+            fyi = 0.0
+            tqi = 0.0
+            di = 0.0
+            dxi = 0.0
+            dyi = 0.0
+            dti = 0.0
+            for k in range(np.uint64(row_start[i]), np.uint64(row_start[i + 1])):
+                j = np.uint64(pair_j[k])
+                if j >= hi_u:
+                    touch = cf[p, 7] != 0.0
+                    fxk = cf[p, 0]
+                    fyk = cf[p, 1]
+                    fs = cf[p, 2]
+                    lost = cf[p, 3]
+                    dxk = cf[p, 4]
+                    dyk = cf[p, 5]
+                    fds = cf[p, 6]
+                    p += 1
+                else:
+                    touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
+                        k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                        thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
+                        hist,
+                    )  # fmt: skip
+                if k_track:
+                    di += lost
+                # Frictionless without books, a separated pair's zero share is added
+                # anyway: a branch on touching, taken at random, cost more than the adds.
+                if (k_frictional or k_track) and not touch:
+                    continue
+                if j < hi_u:  # the second disc's share (a later chunk's was taken above)
+                    tsum[j, 0] -= fxk
+                    tsum[j, 1] -= fyk
+                    if k_frictional and k_rotate:
+                        tsum[j, 2] += r[j] * fs
+                    if k_dash:
+                        dsum[j, 0] -= dxk
+                        dsum[j, 1] -= dyk
+                        dsum[j, 2] += r[j] * fds
+                fxi += fxk
+                fyi += fyk
+                if k_rotate:  # torques are only read to turn the discs
+                    tqi += ri * fs
+                if k_dash:
+                    dxi += dxk
+                    dyi += dyk
+                    dti += ri * fds
+            # The element contacts: booked to diss[i] before the pairs' losses, as the
+            # pass of their own did that this replaces (one parallel region less a step).
+            for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
+                efk, egk, etk, edk, eek, ehk = contacts.element_contact(
+                    k, i, ri, np.uint64(mat[i]), x, y, vx, vy, om, inv_m, eelem, corners,
+                    ecen, evel, eom, emat, law, env_n, env_sig, env_tau, thickness, dt,
+                    eflags, ehist, efx, efy, eqx, eqy, diss, work,
+                )  # fmt: skip
+                fxi += efk
+                fyi += egk
+                if k_rotate:
+                    tqi += etk
+                if k_dash:
+                    dxi += edk
+                    dyi += eek
+                    dti += ehk
+            if k_track:
+                diss[i] += di
+            fxi = fxi + tsum[i, 0]
+            fyi = fyi + tsum[i, 1]
+            tsum[i, 0] = 0.0  # ready for the next step
+            tsum[i, 1] = 0.0
+            if k_rotate:
+                tqi = tqi + tsum[i, 2]
+                tsum[i, 2] = 0.0
+            if k_dash:
+                dxi = dxi + dsum[i, 0]
+                dyi = dyi + dsum[i, 1]
+                dti = dti + dsum[i, 2]
+                dsum[i, 0] = 0.0
+                dsum[i, 1] = 0.0
+                dsum[i, 2] = 0.0
+            d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i,
+                       free, kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
+                       flags)  # fmt: skip
+            if d2 > dmax:
+                dmax = d2
+        return dmax
+
+    return nb.njit(**_CHUNK_JIT)(impl)
 
 
 @nb.njit(parallel=True, **_JIT)
