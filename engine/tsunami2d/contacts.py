@@ -150,7 +150,8 @@ def pack_laws(
 
 
 @nb.njit(inline="always", **_JIT)
-def _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, mj, damped, mass_dashpot):
+def _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi, mj, damped,
+                 mass_dashpot):  # fmt: skip
     """pair_contact's result for a law with only its normal part and no energy books, without
     a branch on touching: a separated pair's force is selected to 0. Its own function: folded
     into pair_contact as a select, the frictionless step was 10 % slower (docs/performance.md)."""
@@ -160,20 +161,42 @@ def _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, mj, damped, mas
     ny = dy / d
     overlap = rsum - d
     kn = law[mi, mj, KN]
-    vn = (vx[j] - vx[i]) * nx + (vy[j] - vy[i]) * ny
-    meff = 1.0 / (inv_m[i] + inv_m[j]) if damped else 0.0
+    vn = (vx[j] - vxi) * nx + (vy[j] - vyi) * ny
+    meff = 1.0 / (imi + inv_m[j]) if damped else 0.0
     fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
     fn = fn if touch else 0.0
     return touch, -fn * nx, -fn * ny, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @nb.njit(inline="always", **_JIT)
+def row_owner(i, x, y, vx, vy, om, r, inv_m, mat):
+    """What :func:`row_contact` reads of a row's owner i: (x, y, vx, vy, om, r, 1/m, material),
+    read once for its row (in the pair loop, numba cannot tell that the stores to the
+    partners' sums leave them unchanged, and read them again for every pair)."""
+    i = np.uint64(i)
+    return x[i], y[i], vx[i], vy[i], om[i], r[i], inv_m[i], np.uint64(mat[i])
+
+
+@nb.njit(inline="always", **_JIT)
 def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
                  thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
                  hist):  # fmt: skip
-    """The law of listed pair k = (i, j), i its row owner (``law``, ``env_*``: the parts of
-    :func:`pack_laws`, passed apart: an array taken out of a tuple inside a loop is reference
-    counted each time). Updates the shear spring hist[k] and returns
+    """The law of listed pair k = (i, j), i its row owner: :func:`row_contact` with i's
+    values read here."""
+    own = row_owner(i, x, y, vx, vy, om, r, inv_m, mat)
+    return row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
+                       env_tau, thickness, dt, frictional, damped, track, dash, mass_dashpot,
+                       curved, hist)  # fmt: skip
+
+
+@nb.njit(inline="always", **_JIT)
+def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
+                thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
+                hist):  # fmt: skip
+    """The law of listed pair k = (i, j), i its row owner (``own``: :func:`row_owner` of i;
+    ``law``, ``env_*``: the parts of :func:`pack_laws`, passed apart: an array taken out of a
+    tuple inside a loop is reference counted each time). Updates the shear spring hist[k] and
+    returns
 
         (touching, fx, fy, fs, lost, dfx, dfy, dfs):
 
@@ -183,21 +206,19 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     fds t, the spring force minus the force applied (cn vn and cs vt, or kn overlap when the
     normal force is clipped at zero: the dashpot then cancels the spring and takes the energy
     it gives up)."""
+    xi, yi, vxi, vyi, omi, ri, imi, mi = own
     # Unsigned indices: numba then skips the negative-index wraparound on every array access
     # (about a quarter of a frictionless pair's instructions).
-    i = np.uint64(i)
     j = np.uint64(j)
     k = np.uint64(k)
-    ri = r[i]
-    mi = np.uint64(mat[i])
-    dx = x[j] - x[i]
-    dy = y[j] - y[i]
+    dx = x[j] - xi
+    dy = y[j] - yi
     rj = r[j]
     rsum = ri + rj
     d2 = dx * dx + dy * dy
     if not frictional and not track:
-        return _normal_pair(i, j, d2, dx, dy, rsum, vx, vy, inv_m, law, mi, np.uint64(mat[j]),
-                            damped, mass_dashpot)  # fmt: skip
+        return _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi,
+                            np.uint64(mat[j]), damped, mass_dashpot)  # fmt: skip
     if d2 >= rsum * rsum:
         lost = 0.0
         if frictional:
@@ -211,10 +232,10 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     overlap = rsum - d
     mj = np.uint64(mat[j])
     kn = law[mi, mj, KN]
-    rvx = vx[j] - vx[i]
-    rvy = vy[j] - vy[i]
+    rvx = vx[j] - vxi
+    rvy = vy[j] - vyi
     vn = rvx * nx + rvy * ny
-    meff = 1.0 / (inv_m[i] + inv_m[j]) if damped else 0.0
+    meff = 1.0 / (imi + inv_m[j]) if damped else 0.0
     fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
     fs = 0.0
     fds = 0.0
@@ -222,7 +243,7 @@ def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, 
     if frictional:
         # The relative slip along t is the same seen from either disc (t and the relative
         # velocity both flip with the owner), so hist[k] does not depend on who owns the row.
-        vt = -rvx * ny + rvy * nx - (ri * om[i] + rj * om[j])
+        vt = -rvx * ny + rvy * nx - (ri * omi + rj * om[j])
         ks = law[mi, mj, KS]
         cs = dashpot(law[mi, mj, ZS], meff, ks, mass_dashpot) if damped else 0.0
         fmax = shear_strength(fn, min(ri, rj), thickness, law[mi, mj, MU], law[mi, mj, COH],

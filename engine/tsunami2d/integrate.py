@@ -290,7 +290,8 @@ def chunk_sweep(bits: int) -> Any:
         # on each array access (a sixth of a frictional step's time).
         hi_u = np.uint64(hi)
         for i in range(np.uint64(lo), hi_u):
-            ri = r[i]
+            own = contacts.row_owner(i, x, y, vx, vy, om, r, inv_m, mat)
+            ri = own[5]
             fxi = 0.0
             fyi = 0.0
             tqi = 0.0
@@ -311,10 +312,10 @@ def chunk_sweep(bits: int) -> Any:
                     fds = cf[p, 6]
                     p += 1
                 else:
-                    touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.pair_contact(
-                        k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                        thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
-                        hist,
+                    touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.row_contact(
+                        k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
+                        env_tau, thickness, dt, frictional, damped, track, dash, mass_dashpot,
+                        curved, hist,
                     )  # fmt: skip
                 if k_track:
                     di += lost
@@ -343,7 +344,7 @@ def chunk_sweep(bits: int) -> Any:
             # pass of their own did that this replaces (one parallel region less a step).
             for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
                 efk, egk, etk, edk, eek, ehk = contacts.element_contact(
-                    k, i, ri, np.uint64(mat[i]), x, y, vx, vy, om, inv_m, eelem, corners,
+                    k, i, ri, own[7], x, y, vx, vy, om, inv_m, eelem, corners,
                     ecen, evel, eom, emat, law, env_n, env_sig, env_tau, thickness, dt,
                     eflags, ehist, efx, efy, eqx, eqy, diss, work,
                 )  # fmt: skip
