@@ -22,8 +22,9 @@ Material pair tables are (nm, nm) arrays indexed by the zones' material ids, pac
 kernels by :func:`pack_laws` into ``laws`` = (law (nm, nm, 6): kn, ks, mu = tan phi, cohesion,
 zeta_n, zeta_s; envelope count, envelope sigma, envelope tau); the plan decides whether the
 frictional (shear) branch and the dashpots run. The laws are written once, per pair
-(:func:`pair_contact`) and per disc-element contact (:func:`element_contacts`); the step's
-fused pass and the one-evaluation kernels here use them.
+(:func:`row_contact`, with :func:`pair_contact` reading the row owner's values) and per
+disc-element contact (:func:`element_contact`); the step's fused pass and the one-evaluation
+kernels here use them.
 Energy books (with ``track``): slip is booked here, with the trapezoid rule, and so is the
 energy of a shear spring dropped as its contact opens; the dashpots' power is booked by the
 kick with the step's mean velocity, from the dashpot forces returned here (``dash``).
@@ -296,6 +297,8 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
             diss[i] += di
 
 
+# Out of line: only a centre inside the element or on its boundary takes it (rare), and
+# inlined twice into the step's sweep it lengthened the cold compile.
 @nb.njit(**_JIT)
 def _nearest_edge(px, py, c):
     """(signed distance, nx, ny) of point p to the edge line of CCW quad c (4,2) it is
