@@ -157,16 +157,20 @@ def _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi, mj,
     a branch on touching: a separated pair's force is selected to 0. Its own function: folded
     into pair_contact as a select, the frictionless step was 10 % slower (docs/performance.md)."""
     touch = d2 < rsum * rsum
+    # The normal velocity as (dv . dx) / d, the product taken beside the square root: the
+    # chain d2 -> sqrt -> 1/d -> force -> store bounds the loop (llvm-mca), and this shortens
+    # it (6 % off the frictionless step, docs/performance.md).
+    dot = (vx[j] - vxi) * dx + (vy[j] - vyi) * dy
     d = math.sqrt(d2)
-    nx = dx / d
-    ny = dy / d
+    inv_d = 1.0 / d
     overlap = rsum - d
     kn = law[mi, mj, KN]
-    vn = (vx[j] - vxi) * nx + (vy[j] - vyi) * ny
+    vn = dot * inv_d
     meff = 1.0 / (imi + inv_m[j]) if damped else 0.0
     fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
     fn = fn if touch else 0.0
-    return touch, -fn * nx, -fn * ny, 0.0, 0.0, 0.0, 0.0, 0.0
+    g = fn * inv_d
+    return touch, -g * dx, -g * dy, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @nb.njit(inline="always", **_JIT)

@@ -14,7 +14,11 @@ growing through the settle, while a change of the physics shifts these numbers b
 The settle does amplify a change of the order in which forces are summed: when the step became
 one fused pass (session 4), these values moved by 13 % (frictionless KE) and 3.3x (frictional KE,
 a residual 1e-7 of motion), while from the same settled tile the old and the new code agreed to
-1e-15. They were recorded again then; a physics change still moves them by more than 1e-6.
+1e-15. They were recorded again then; a physics change still moves them by more than 1e-6. Recorded
+again in session 9, when the frictionless law took its normal velocity as (dv . dx) / d beside
+the square root (another rounding): the frictionless KE moved by 6.6 %, the frictional by 2.2x,
+while from one settled tile the two laws agreed to 3e-16 (frictionless KE) and exactly (floor
+force; the frictional run, whose law did not change).
 """
 
 from __future__ import annotations
@@ -36,8 +40,8 @@ STEPS = 1000
 RTOL = 1e-6
 # (kinetic energy, floor force) after STEPS, LJ units; produced by this engine (see above).
 RECORDED = {
-    False: (0.00011226819176172944, 196.82837884096259),
-    True: (9.200074169748719e-07, 196.00101176906992),
+    False: (0.00010482928407436984, 196.69381706221384),
+    True: (4.1677029532063935e-07, 196.27185201470127),
 }
 
 
