@@ -29,7 +29,7 @@ from . import (
     wall_loads,
 )
 from .contacts import FASTMATH
-from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType, term_on
+from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 # The fused pass, compiled per plan inside the (cached) step loop that calls it.
@@ -222,7 +222,7 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, 
         # index unsigned in the threads' code, which would compile a second signature.
         for c in nb.prange(bounds.size - 1):
             out_disp2[c] = sweep_chunk(np.int64(c), chunk, state, props, lists, elems,
-                                       frictional_e, store, laws, thickness, coef, plan, drift,
+                                       frictional_e, store, laws, thickness, coef, drift,
                                        save_prev, books)  # fmt: skip
 
     return impl
@@ -233,7 +233,7 @@ def chunk_sweep(bits: int) -> Any:
     """The sweep of one chunk of :func:`scan_step` for the plan ``bits``, a compiled function
 
         sweep(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
-              plan, drift, save_prev, books) -> the chunk's largest squared displacement
+              drift, save_prev, books) -> the chunk's largest squared displacement
               since the lists were built, m^2
 
     (scan_step's arguments grouped in tuples: ``chunk`` = (bounds, xstart, instart, inc, xk,
@@ -242,16 +242,20 @@ def chunk_sweep(bits: int) -> Any:
     omp, x_ref, y_ref, diss, work), ``coef`` of :func:`_kick`). A dispatcher of its own per
     plan: as an overload it was compiled twice, once for typing the parallel loop and once
     for its threads' code (5 s each)."""
-    # The plan's terms twice over: as constants of this closure for the pass's own branches,
-    # pruned before typing (a cold compile of the seed case 23.5 s against 30-33 s without),
-    # and decoded by term_on for the inlined laws and kick.
+    # The plan's terms as constants of this closure: its own branches are pruned before
+    # typing (a cold compile of the seed case 23.5 s against 30-33 s without), and the
+    # inlined laws and kick see constants. (Inside a parallel body such constants became
+    # run-time arguments; this function is not one.)
     k_frictional = bool(bits & FRICTIONAL)
     k_rotate = bool(bits & ROTATE)
+    k_damped = bool(bits & DAMPED)
     k_track = bool(bits & TRACK)
-    k_dash = k_track and bool(bits & DAMPED)
+    k_mass_dashpot = bool(bits & MASS_DASHPOT)
+    k_curved = bool(bits & CURVED)
+    k_dash = k_track and k_damped
 
     def impl(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
-             plan, drift, save_prev, books):  # fmt: skip
+             drift, save_prev, books):  # fmt: skip
         bounds, xstart, instart, inc, xk, cf = chunk
         x, y, th, vx, vy, om = state
         r, inv_m, inv_i, mat, free, kax, kay = props
@@ -260,13 +264,13 @@ def chunk_sweep(bits: int) -> Any:
         law, env_n, env_sig, env_tau = laws
         eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
         dt = coef[3]
-        frictional = term_on(plan, FRICTIONAL)
-        rotate = term_on(plan, ROTATE)
-        damped = term_on(plan, DAMPED)
-        track = term_on(plan, TRACK)
-        mass_dashpot = term_on(plan, MASS_DASHPOT)
-        curved = term_on(plan, CURVED)
-        dash = track and damped
+        frictional = k_frictional
+        rotate = k_rotate
+        damped = k_damped
+        track = k_track
+        mass_dashpot = k_mass_dashpot
+        curved = k_curved
+        dash = k_dash
         flags = (rotate, drift, save_prev, track, dash)
         eflags = (frictional_e, damped, track, store, dash, mass_dashpot)
         lo = bounds[c]

@@ -3,16 +3,16 @@
 :mod:`tsunami2d.physics_plan` decides which terms a scene switches on. The fused step
 (:func:`tsunami2d.integrate.scan_step`) is then compiled for exactly those terms: a
 :class:`StepPlan` is passed to the kernels, its numba type is ``StepPlan(bits)``, so numba
-compiles (and caches on disk) one specialisation per set of terms, and
-``term_on(plan, FRICTIONAL)`` is a compile-time constant inside it. A term that is off is not
-in the machine code at all: as run-time flags, the branches of the terms that were off cost
+compiles (and caches on disk) one specialisation per set of terms, whose terms are constants
+of its code (:func:`tsunami2d.integrate.chunk_sweep`). A term that is off is not in the machine
+code at all: as run-time flags, the branches of the terms that were off cost
 10 % of the step (benchmarks/step_profile.py). Each plan met costs one compile of the fused
 pass, once per machine (the cache keeps it).
 
 (A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
 call from Python then re-entered the compiler to find the literal version: 84 ms a call. The
-fused pass also takes the terms as constants of an overload's closure, pruned before typing,
-which shortens its cold compile; see :func:`tsunami2d.integrate._scan_step_for_plan`.)
+fused pass takes the terms as constants of a closure, pruned before typing, which shortens its
+cold compile; see :func:`tsunami2d.integrate.chunk_sweep`.)
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from numba.core import types
 from numba.extending import (
     NativeValue,
     models,
-    overload,
     register_model,
     typeof_impl,
     unbox,
@@ -89,16 +88,3 @@ register_model(StepPlanType)(models.OpaqueModel)
 @unbox(StepPlanType)
 def _unbox_step_plan(typ: StepPlanType, obj: Any, c: Any) -> NativeValue:
     return NativeValue(c.context.get_dummy_value())  # all it holds is in its type
-
-
-def term_on(plan: StepPlan, bit: int) -> bool:
-    """Whether ``plan`` has term ``bit``; in a kernel, a constant of the compiled code."""
-    return bool(plan.bits & bit)
-
-
-@overload(term_on)
-def _term_on(plan, bit):  # type: ignore[no-untyped-def]
-    if isinstance(plan, StepPlanType) and isinstance(bit, types.IntegerLiteral):
-        on = bool(plan.bits & bit.literal_value)
-        return lambda plan, bit: on
-    return None
