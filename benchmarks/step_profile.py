@@ -32,15 +32,16 @@ from tsunami2d.plan_key import StepPlan  # noqa: E402
 
 
 @nb.njit(cache=False)
-def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional, plan):  # type: ignore[no-untyped-def]
+def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional, plan,  # type: ignore[no-untyped-def]
+          pair_damp):  # fmt: skip
     bounds, xstart, xk, xown, instart, inc = c
     x, y, th, vx, vy, om, r, inv_m, inv_i, mat, free, kax, kay = st[:13]
     row_start, pair_j, hist, estart, eelem, corners, ecen, evel, eom, emat, ehist = st[13:24]
     efx, efy, eqx, eqy, vxp, vyp, omp, xr, yr, diss, work = st[24:]
     for _ in range(reps):
         if which == 0 or which == 4:
-            integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, law,
-                                  1.0, dt, frictional, True, False, False, True, hist,
+            integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, law, 1.0, dt,
+                                  frictional, True, False, False, hist, pair_damp,
                                   cf)  # fmt: skip
         if which == 1:
             contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart,
@@ -50,10 +51,10 @@ def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, fricti
         if which >= 2:
             elems = (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy)
             integrate.scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r,
-                                inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum,
-                                dsum, estart, elems, frictional, False, law, 1.0, dt, 0.0, -1.0,
-                                1.0, 0.0, 0.0, plan, which >= 3, False, vxp, vyp, omp, xr, yr,
-                                diss, work, disp2)  # fmt: skip
+                                inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist,
+                                pair_damp, tsum, dsum, estart, elems, frictional, False, law,
+                                1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0, plan, which >= 3, False,
+                                vxp, vyp, omp, xr, yr, diss, work, disp2)  # fmt: skip
 
 
 def main() -> None:
@@ -80,7 +81,8 @@ def main() -> None:
     cf, tsum, dsum, edisc = s.scratch
     ecf = np.zeros((cand.elem.size, contacts.ELEMENT_COLUMNS))
     plan = StepPlan.of(frictional=fric, rotate=fric, damped=True, track=False, mass_dashpot=True)
-    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric, plan)
+    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric, plan,
+            s.pair_damp)  # fmt: skip
     reps = max(20, int(3e7 / s.n))
     print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
           f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "

@@ -274,8 +274,9 @@ def bytes_per_particle_step(s: Stepper) -> float:
     # rotating: om, th read and written, inv_i read.
     b += n * (2 * 4 * f8 + 4 * f8 + 4 + 8 + 8 + 1 + 2 * s.scratch[1].shape[1] * f8)
     b += n * ((2 * 2 * f8 + f8) if fric else 0)
-    # Per listed pair: pair_j read; hist read and written when frictional.
-    b += npair * (4 + (2 * f8 if fric else 0))
+    # Per listed pair: pair_j read; hist read and written when frictional; the dashpots cn
+    # (and cs when frictional) read when damped (contacts.pair_dashpots).
+    b += npair * (4 + (2 * f8 if fric else 0)) + sum(a.size for a in s.pair_damp) * f8
     # Per element candidate (evaluated in the scan): eelem read, ehist read and written when
     # frictional, efx..eqy written when stored.
     b += ncand * (4 + (2 * f8 if fric else 0) + 4 * f8 * s.store_element_forces)

@@ -21,7 +21,10 @@ normal force as a compressive magnitude fn >= 0, the same law):
 Material pair tables are (nm, nm) arrays indexed by the zones' material ids, packed for the
 kernels by :func:`pack_laws` into ``laws`` = (law (nm, nm, 6): kn, ks, mu = tan phi, cohesion,
 zeta_n, zeta_s; envelope count, envelope sigma, envelope tau); the plan decides whether the
-frictional (shear) branch and the dashpots run. The laws are written once, per pair
+frictional (shear) branch and the dashpots run. A pair's dashpot coefficients (cn, cs) depend
+only on its two discs and the phase's ratios: :func:`pair_dashpots` computes them once per list
+build, aligned with the pair list (the pair loop then has a square root and one division per
+pair, not two or four). The laws are written once, per pair
 (:func:`row_contact`, with :func:`pair_contact` reading the row owner's values) and per
 disc-element contact (:func:`element_contact`); the step's fused pass and the one-evaluation
 kernels here use them.
@@ -59,12 +62,12 @@ def dashpot(zeta, meff, k, mass_dashpot):
 
 
 @nb.njit(inline="always", **_JIT)
-def normal_force(kn, overlap, vn, meff, zeta, damped, mass_dashpot):
-    """Compressive normal force (N): kn overlap - cn vn, clipped at 0 (no tension; a dashpot
-    cannot pull). vn > 0 is separation."""
+def normal_force(kn, overlap, vn, cn, damped):
+    """Compressive normal force (N): kn overlap - cn vn (cn N s/m, :func:`dashpot`), clipped
+    at 0 (no tension; a dashpot cannot pull). vn > 0 is separation."""
     fn = kn * overlap
     if damped:
-        fn -= dashpot(zeta, meff, kn, mass_dashpot) * vn
+        fn -= cn * vn
     if fn < 0.0:
         fn = 0.0
     return fn
@@ -150,9 +153,33 @@ def pack_laws(
     )
 
 
+@nb.njit(parallel=True, **_JIT)
+def pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot):
+    """The dashpot coefficients of every listed pair (i, j), N s/m: (cn, cs), aligned with
+    pair_j (cs empty unless ``frictional``), :func:`dashpot` on m_eff = 1 / (1/mi + 1/mj)
+    and the ratios (or rates) in ``law``. Constant while the lists and the phase are: the
+    stepper computes them at each list build and phase change. The pair law then reads cn[k]
+    instead of dividing (and with ratios, taking a square root) for every pair on every step,
+    in the same operations: results are bitwise those of the law computing them itself."""
+    npairs = pair_j.size
+    cn = np.empty(npairs)
+    cs = np.empty(npairs if frictional else 0)
+    for i in nb.prange(row_start.size - 1):
+        imi = inv_m[i]
+        mi = mat[i]
+        for k in range(row_start[i], row_start[i + 1]):
+            j = pair_j[k]
+            mj = mat[j]
+            meff = 1.0 / (imi + inv_m[j])
+            cn[k] = dashpot(law[mi, mj, ZN], meff, law[mi, mj, KN], mass_dashpot)
+            if frictional:
+                cs[k] = dashpot(law[mi, mj, ZS], meff, law[mi, mj, KS], mass_dashpot)
+    return cn, cs
+
+
 @nb.njit(inline="always", **_JIT)
-def _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi, mj, damped,
-                 mass_dashpot):  # fmt: skip
+def _normal_pair(k, j, d2, dx, dy, rsum, vxi, vyi, vx, vy, law, mi, mj, damped,
+                 cn):  # fmt: skip
     """pair_contact's result for a law with only its normal part and no energy books, without
     a branch on touching: a separated pair's force is selected to 0. Its own function: folded
     into pair_contact as a select, the frictionless step was 10 % slower (docs/performance.md)."""
@@ -166,41 +193,39 @@ def _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi, mj,
     overlap = rsum - d
     kn = law[mi, mj, KN]
     vn = dot * inv_d
-    meff = 1.0 / (imi + inv_m[j]) if damped else 0.0
-    fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
+    fn = normal_force(kn, overlap, vn, cn[k] if damped else 0.0, damped)
     fn = fn if touch else 0.0
     g = fn * inv_d
     return touch, -g * dx, -g * dy, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @nb.njit(inline="always", **_JIT)
-def row_owner(i, x, y, vx, vy, om, r, inv_m, mat):
-    """What :func:`row_contact` reads of a row's owner i: (x, y, vx, vy, om, r, 1/m, material),
+def row_owner(i, x, y, vx, vy, om, r, mat):
+    """What :func:`row_contact` reads of a row's owner i: (x, y, vx, vy, om, r, material),
     read once for its row (in the pair loop, numba cannot tell that the stores to the
     partners' sums leave them unchanged, and read them again for every pair)."""
     i = np.uint64(i)
-    return x[i], y[i], vx[i], vy[i], om[i], r[i], inv_m[i], np.uint64(mat[i])
+    return x[i], y[i], vx[i], vy[i], om[i], r[i], np.uint64(mat[i])
 
 
 @nb.njit(inline="always", **_JIT)
-def pair_contact(k, i, j, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                 thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
-                 hist):  # fmt: skip
+def pair_contact(k, i, j, x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau, thickness,
+                 dt, frictional, damped, track, dash, curved, hist, cn, cs):  # fmt: skip
     """The law of listed pair k = (i, j), i its row owner: :func:`row_contact` with i's
     values read here."""
-    own = row_owner(i, x, y, vx, vy, om, r, inv_m, mat)
-    return row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
-                       env_tau, thickness, dt, frictional, damped, track, dash, mass_dashpot,
-                       curved, hist)  # fmt: skip
+    own = row_owner(i, x, y, vx, vy, om, r, mat)
+    return row_contact(k, j, own, x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau,
+                       thickness, dt, frictional, damped, track, dash, curved, hist, cn,
+                       cs)  # fmt: skip
 
 
 @nb.njit(inline="always", **_JIT)
-def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                thickness, dt, frictional, damped, track, dash, mass_dashpot, curved,
-                hist):  # fmt: skip
+def row_contact(k, j, own, x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau, thickness,
+                dt, frictional, damped, track, dash, curved, hist, cn, cs):  # fmt: skip
     """The law of listed pair k = (i, j), i its row owner (``own``: :func:`row_owner` of i;
     ``law``, ``env_*``: the parts of :func:`pack_laws`, passed apart: an array taken out of a
-    tuple inside a loop is reference counted each time). Updates the shear spring hist[k] and
+    tuple inside a loop is reference counted each time; cn[k], cs[k]: the pair's dashpots,
+    :func:`pair_dashpots`, read only if ``damped``). Updates the shear spring hist[k] and
     returns
 
         (touching, fx, fy, fs, lost, dfx, dfy, dfs):
@@ -211,7 +236,7 @@ def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
     fds t, the spring force minus the force applied (cn vn and cs vt, or kn overlap when the
     normal force is clipped at zero: the dashpot then cancels the spring and takes the energy
     it gives up)."""
-    xi, yi, vxi, vyi, omi, ri, imi, mi = own
+    xi, yi, vxi, vyi, omi, ri, mi = own
     # Unsigned indices: numba then skips the negative-index wraparound on every array access
     # (about a quarter of a frictionless pair's instructions).
     j = np.uint64(j)
@@ -222,8 +247,8 @@ def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
     rsum = ri + rj
     d2 = dx * dx + dy * dy
     if not frictional and not track:
-        return _normal_pair(j, d2, dx, dy, rsum, vxi, vyi, imi, vx, vy, inv_m, law, mi,
-                            np.uint64(mat[j]), damped, mass_dashpot)  # fmt: skip
+        return _normal_pair(k, j, d2, dx, dy, rsum, vxi, vyi, vx, vy, law, mi,
+                            np.uint64(mat[j]), damped, cn)  # fmt: skip
     if d2 >= rsum * rsum:
         lost = 0.0
         if frictional:
@@ -240,8 +265,7 @@ def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
     rvx = vx[j] - vxi
     rvy = vy[j] - vyi
     vn = rvx * nx + rvy * ny
-    meff = 1.0 / (imi + inv_m[j]) if damped else 0.0
-    fn = normal_force(kn, overlap, vn, meff, law[mi, mj, ZN], damped, mass_dashpot)
+    fn = normal_force(kn, overlap, vn, cn[k] if damped else 0.0, damped)
     fs = 0.0
     fds = 0.0
     lost = 0.0
@@ -250,11 +274,11 @@ def row_contact(k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
         # velocity both flip with the owner), so hist[k] does not depend on who owns the row.
         vt = -rvx * ny + rvy * nx - (ri * omi + rj * om[j])
         ks = law[mi, mj, KS]
-        cs = dashpot(law[mi, mj, ZS], meff, ks, mass_dashpot) if damped else 0.0
+        csk = cs[k] if damped else 0.0
         fmax = shear_strength(fn, min(ri, rj), thickness, law[mi, mj, MU], law[mi, mj, COH],
                               env_n[mi, mj], env_sig[mi, mj], env_tau[mi, mj],
                               curved)  # fmt: skip
-        s_new, fs, lost = shear_update(hist[k], vt, dt, ks, cs, fmax)
+        s_new, fs, lost = shear_update(hist[k], vt, dt, ks, csk, fmax)
         hist[k] = s_new
         fds = fs - s_new
     dxk = 0.0
@@ -276,6 +300,7 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
     evaluates the same law inside its fused pass (:func:`tsunami2d.integrate.scan_step`)."""
     law, env_n, env_sig, env_tau = laws
     n = x.size
+    cn, cs = pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot)
     for i in nb.prange(n):
         fxi = 0.0
         fyi = 0.0
@@ -284,8 +309,8 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
         ri = r[i]
         for k in range(row_start[i], row_start[i + 1]):
             touch, fxk, fyk, fs, lost, _dx, _dy, _ds = pair_contact(
-                k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-                thickness, dt, frictional, damped, track, False, mass_dashpot, True, hist,
+                k, i, pair_j[k], x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau,
+                thickness, dt, frictional, damped, track, False, True, hist, cn, cs,
             )  # fmt: skip
             pfx[k] = fxk
             pfy[k] = fyk
@@ -405,7 +430,8 @@ def element_contact(k, i, ri, mi, x, y, vx, vy, om, inv_m, eelem, corners, ecen,
     rvy = vy[i] - wvy
     vn = rvx * nx + rvy * ny
     meff = (1.0 / inv_m[i] if inv_m[i] > 0.0 else 0.0) if damped else 0.0
-    fn = normal_force(kn, overlap, vn, meff, law[mi, me, ZN], damped, mass_dashpot)
+    cn = dashpot(law[mi, me, ZN], meff, kn, mass_dashpot) if damped else 0.0
+    fn = normal_force(kn, overlap, vn, cn, damped)
     fs = 0.0
     fds = 0.0
     if frictional:

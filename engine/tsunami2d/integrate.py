@@ -143,18 +143,20 @@ CROSS_COLUMNS = 8
 
 
 @nb.njit(parallel=True, **_JIT)
-def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
-                frictional, damped, track, dash, mass_dashpot, hist, cf):  # fmt: skip
+def cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, laws, thickness, dt, frictional,
+                damped, track, dash, hist, pair_damp, cf):  # fmt: skip
     """The pairs whose second disc lies in a later chunk (``xk``: pair index, ``xown``: row
     owner), evaluated before the scan moves any disc: cf[q] = (fx, fy, fs, lost, dfx, dfy,
-    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact`."""
+    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact` (``pair_damp`` = (cn, cs)
+    of :func:`tsunami2d.contacts.pair_dashpots`)."""
     law, env_n, env_sig, env_tau = laws
+    cn, cs = pair_damp
     for q in nb.prange(xk.size):
         k = xk[q]
         i = xown[q]
         touch, a0, a1, a2, a3, a4, a5, a6 = contacts.pair_contact(
-            k, i, pair_j[k], x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig, env_tau,
-            thickness, dt, frictional, damped, track, dash, mass_dashpot, True, hist,
+            k, i, pair_j[k], x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau,
+            thickness, dt, frictional, damped, track, dash, True, hist, cn, cs,
         )  # fmt: skip
         cf[q, 0] = a0
         cf[q, 1] = a1
@@ -167,8 +169,8 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickne
 
 
 def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
-              mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems,
-              frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan,
+              mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart,
+              elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan,
               drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
     """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
 
@@ -179,10 +181,12 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
     ``tsum`` (n, 3: fx, fy, torque) as they go. Evaluated before the scan: the pairs reaching
     a later chunk (:func:`cross_pairs`, rows of ``cf``: chunk c's are xstart[c]..xstart[c+1]
     in scan order; inc[instart[c]:instart[c+1]] are those whose second disc is in chunk c,
-    ascending). A disc's element contacts are evaluated at its turn, before it moves
-    (:func:`tsunami2d.contacts.element_contact`; ``elems`` = (eelem, corners, ecen, evel, eom,
-    emat, ehist, efx, efy, eqx, eqy) of :func:`run_steps`, ``frictional_e``: shear springs
-    on them, ``store``: their forces kept for the wall recorders).
+    ascending). ``pair_damp`` = (cn, cs): the pairs' dashpots
+    (:func:`tsunami2d.contacts.pair_dashpots`). A disc's element contacts are evaluated at
+    its turn, before it moves (:func:`tsunami2d.contacts.element_contact`; ``elems`` =
+    (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy) of :func:`run_steps`,
+    ``frictional_e``: shear springs on them, ``store``: their forces kept for the wall
+    recorders).
 
     A disc's force is (its own row in list order, then its element contacts in candidate
     order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
@@ -197,7 +201,8 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
 
 @overload(scan_step, jit_options=_PARALLEL_JIT)
 def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m,
-                        inv_i, mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart,
+                        inv_i, mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum,
+                        dsum, estart,
                         elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
                         alpha_loc, plan, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss,
                         work, out_disp2):  # fmt: skip
@@ -206,7 +211,8 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, 
     sweep_chunk = chunk_sweep(plan.bits)
 
     def impl(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i, mat,
-             free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems, frictional_e,
+             free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart, elems,
+             frictional_e,
              store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev,
              vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
         h = 0.5 * alpha_g * dt
@@ -214,7 +220,7 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, 
         chunk = (bounds, xstart, instart, inc, xk, cf)
         state = (x, y, th, vx, vy, om)
         props = (r, inv_m, inv_i, mat, free, kax, kay)
-        lists = (row_start, pair_j, hist, tsum, dsum, estart)
+        lists = (row_start, pair_j, hist, pair_damp[0], pair_damp[1], tsum, dsum, estart)
         books = (vxp, vyp, omp, x_ref, y_ref, diss, work)
         # The parallel body is one call: a chunk's sweep is compiled as a plain function, not
         # as part of the parallel loop, whose passes took seconds longer over the same code
@@ -238,7 +244,7 @@ def chunk_sweep(bits: int) -> Any:
 
     (scan_step's arguments grouped in tuples: ``chunk`` = (bounds, xstart, instart, inc, xk,
     cf), ``state`` = (x, y, th, vx, vy, om), ``props`` = (r, inv_m, inv_i, mat, free, kax,
-    kay), ``lists`` = (row_start, pair_j, hist, tsum, dsum, estart), ``books`` = (vxp, vyp,
+    kay), ``lists`` = (row_start, pair_j, hist, cn, cs, tsum, dsum, estart), ``books`` = (vxp, vyp,
     omp, x_ref, y_ref, diss, work), ``coef`` of :func:`_kick`). A dispatcher of its own per
     plan: as an overload it was compiled twice, once for typing the parallel loop and once
     for its threads' code (5 s each)."""
@@ -259,7 +265,7 @@ def chunk_sweep(bits: int) -> Any:
         bounds, xstart, instart, inc, xk, cf = chunk
         x, y, th, vx, vy, om = state
         r, inv_m, inv_i, mat, free, kax, kay = props
-        row_start, pair_j, hist, tsum, dsum, estart = lists
+        row_start, pair_j, hist, cn, cs, tsum, dsum, estart = lists
         vxp, vyp, omp, x_ref, y_ref, diss, work = books
         law, env_n, env_sig, env_tau = laws
         eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
@@ -294,7 +300,7 @@ def chunk_sweep(bits: int) -> Any:
         # on each array access (a sixth of a frictional step's time).
         hi_u = np.uint64(hi)
         for i in range(np.uint64(lo), hi_u):
-            own = contacts.row_owner(i, x, y, vx, vy, om, r, inv_m, mat)
+            own = contacts.row_owner(i, x, y, vx, vy, om, r, mat)
             ri = own[5]
             fxi = 0.0
             fyi = 0.0
@@ -317,9 +323,8 @@ def chunk_sweep(bits: int) -> Any:
                     p += 1
                 else:
                     touch, fxk, fyk, fs, lost, dxk, dyk, fds = contacts.row_contact(
-                        k, j, own, x, y, vx, vy, om, r, inv_m, mat, law, env_n, env_sig,
-                        env_tau, thickness, dt, frictional, damped, track, dash, mass_dashpot,
-                        curved, hist,
+                        k, j, own, x, y, vx, vy, om, r, mat, law, env_n, env_sig, env_tau,
+                        thickness, dt, frictional, damped, track, dash, curved, hist, cn, cs,
                     )  # fmt: skip
                 if k_track:
                     di += lost
@@ -348,7 +353,7 @@ def chunk_sweep(bits: int) -> Any:
             # pass of their own did that this replaces (one parallel region less a step).
             for k in range(np.uint64(estart[i]), np.uint64(estart[i + 1])):
                 efk, egk, etk, edk, eek, ehk = contacts.element_contact(
-                    k, i, ri, own[7], x, y, vx, vy, om, inv_m, eelem, corners,
+                    k, i, ri, own[6], x, y, vx, vy, om, inv_m, eelem, corners,
                     ecen, evel, eom, emat, law, env_n, env_sig, env_tau, thickness, dt,
                     eflags, ehist, efx, efy, eqx, eqy, diss, work,
                 )  # fmt: skip
@@ -449,6 +454,7 @@ def run_steps(
     row_start,
     pair_j,
     hist,
+    pair_damp,
     diss,
     work,
     estart,
@@ -485,7 +491,6 @@ def run_steps(
     scratch,
     plan,
     walls,
-    mass_dashpot=False,
 ):
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
     pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
@@ -494,9 +499,11 @@ def run_steps(
     (:meth:`tsunami2d.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
     Returns (steps done, drift pending, lists stale): it stops early, before computing forces
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
-    built; the caller rebuilds them and calls again. ``mass_dashpot`` reads the dashpot
-    tables as rates gamma (1/s), c = m_eff gamma (the LAMMPS convention, see
-    :mod:`tsunami2d.contacts`); by default they are damping ratios. ``plan`` is
+    built; the caller rebuilds them and calls again. ``pair_damp`` = (cn, cs), the listed
+    pairs' dashpots (:func:`tsunami2d.contacts.pair_dashpots`, empty if not ``damped``); the
+    plan's ``mass_dashpot`` reads the element contacts' dashpot tables as rates gamma (1/s),
+    c = m_eff gamma (the LAMMPS convention, see :mod:`tsunami2d.contacts`), by default they
+    are damping ratios. ``plan`` is
     the :class:`tsunami2d.plan_key.StepPlan` of the same flags, for which the fused pass is
     compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.wall_loads`: with
     ``store``, every step's load on the recorded elements is added to them (none: no rows)."""
@@ -527,13 +534,13 @@ def run_steps(
             gx = -_interp(b_tab, 0, b_tab.shape[0], t, 1)
             gy = -g - _interp(b_tab, 0, b_tab.shape[0], t, 2)
         if xk.size:
-            cross_pairs(xk, xown, x, y, vx, vy, om, r, inv_m, mat, pair_j, laws, thickness, dt,
-                        frictional, damped, track, dash, mass_dashpot, hist, cf)  # fmt: skip
+            cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, laws, thickness, dt,
+                        frictional, damped, track, dash, hist, pair_damp, cf)  # fmt: skip
         hold = stop_before_drift and done == nsteps - 1
         scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
-                  mat, free, kax, kay, row_start, pair_j, hist, tsum, dsum, estart, elems,
-                  frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc,
-                  plan, not hold, hold, vxp, vyp, omp, x_ref, y_ref, diss, work,
+                  mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart,
+                  elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
+                  alpha_loc, plan, not hold, hold, vxp, vyp, omp, x_ref, y_ref, diss, work,
                   disp2)  # fmt: skip
         if store and wgeo.shape[0] > 0:
             # Every step counts, with contacts or none: the recorder divides by the count.

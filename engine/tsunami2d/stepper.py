@@ -29,7 +29,7 @@ DEFAULT_SKIN_FACTOR: float = RunControl.model_fields["skin_factor"].default
 F64 = np.ndarray
 
 
-@dataclass
+@dataclass(frozen=True)
 class Phase:
     """Damping of a phase: global viscous alpha (1/s), Cundall local fraction, dashpot ratios."""
 
@@ -158,6 +158,7 @@ class Stepper:
         self.ehist = np.zeros(0)
         self.hist = np.zeros(0)
         self.pairs: neighbors.PairList
+        self.pair_damp: tuple[np.ndarray, np.ndarray]
         self.cand: neighbors.ElementCandidates
         self._rebuild(first=True)
 
@@ -207,6 +208,7 @@ class Stepper:
         )
         npairs = self.pairs.pair_j.size
         self.chunks = neighbors.split_chunks(self.pairs, self.nchunks)
+        self._pair_dashpots()
         if self.frictional and old_pairs is not None:
             self.hist = neighbors.carry_pair_history(
                 old_pairs.row_start,
@@ -259,6 +261,28 @@ class Stepper:
             self._rebuild()
 
     # -- stepping ----------------------------------------------------------------------------
+    @property
+    def phase(self) -> Phase:
+        """The damping of the current phase (turn-on or the dynamic analysis)."""
+        return self._phase
+
+    @phase.setter
+    def phase(self, p: Phase) -> None:
+        self._phase = p
+        if hasattr(self, "pairs"):  # else the first list build computes them
+            self._pair_dashpots()
+
+    def _pair_dashpots(self) -> None:
+        """The listed pairs' dashpot coefficients (N s/m) for this phase, aligned with the
+        pair list (contacts.pair_dashpots): they change only with the lists and the phase."""
+        if self.phase.damped:
+            self.pair_damp = contacts.pair_dashpots(self.pairs.row_start, self.pairs.pair_j,
+                                                    self.inv_m, self.mat, self.laws()[0],
+                                                    self.frictional,
+                                                    self.mass_dashpot)  # fmt: skip
+        else:
+            self.pair_damp = (np.zeros(0), np.zeros(0))
+
     def laws(self) -> tuple[np.ndarray, ...]:
         """The contact-law tables the kernels take, with this phase's dashpot ratios."""
         t, p = self.t, self.phase
@@ -322,7 +346,7 @@ class Stepper:
                 remaining, stop_before_drift, self.drift_pending, self.skin, tuple(self.chunks),
                 self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
                 self.inv_i, self.mat, self.free, self.kax, self.kay, self.pairs.row_start,
-                self.pairs.pair_j, self.hist, self.diss, self.work,
+                self.pairs.pair_j, self.hist, self.pair_damp, self.diss, self.work,
                 self.cand.start,
                 self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
                 self.ehist, self.efx, self.efy, self.eqx, self.eqy, self.laws(),
@@ -331,7 +355,7 @@ class Stepper:
                 self.frictional_e, self.rotate, p.damped, self.track,
                 self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
                 self.y_ref, self.disp2, self._kinematics(), self.scratch, plan,
-                self._walls(), self.mass_dashpot,
+                self._walls(),
             )  # fmt: skip
             self.step += done
             remaining -= done

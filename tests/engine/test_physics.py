@@ -17,7 +17,7 @@ import tsunami2d
 from tsunami2d.model import build_model, critical_time_step
 from tsunami2d.physics_plan import make_plan
 from tsunami2d.scene import parse_scene, to_si
-from tsunami2d.stepper import Stepper
+from tsunami2d.stepper import Phase, Stepper
 
 G = 9.80665  # the engine's default (standard) gravity, m/s^2
 
@@ -176,6 +176,43 @@ def test_two_disc_collision_conserves_momentum_and_energy() -> None:
     assert not np.allclose(s.by_gid(s.vx), v0)  # and they did collide
     assert np.linalg.norm(momentum() - p0) <= 1e-12 * np.linalg.norm(p0)
     assert kinetic() == pytest.approx(k0, rel=1e-3)
+
+
+@pytest.mark.parametrize("switched", [False, True])
+def test_two_disc_restitution_with_the_phase_dashpot(switched: bool) -> None:
+    """Head-on collision of unequal discs (radii 0.1 and 0.2 m: masses 1:4), no gravity,
+    dashpot ratio zeta = 0.2 on m_eff = m1 m2 / (m1 + m2): the relative speed after
+    separation is :func:`no_tension_restitution` (0.572) times that before, to 2 % (as for
+    the disc on an element: dt = 1/50 of the contact, dashpot velocity half a step old).
+    The pair dashpots are computed once per list build and phase (contacts.pair_dashpots):
+    ``switched`` builds the stepper with zeta = 0.6 and then sets a phase with 0.2, so a
+    coefficient left over from the first phase would rebound at 0.25 instead."""
+    r1, r2, k, zeta = 0.1, 0.2, 1e6, 0.2
+    s = make_stepper(
+        {
+            "materials": {"a": mat(1000.0, 2 * k)},
+            "bodies": [
+                {"name": "p", "material": "a", "role": "rock", "discs": [[0.0, 0.0, r1]]},
+                {"name": "q", "material": "a", "role": "rock", "discs": [[0.32, 0.0, r2]]},
+            ],
+            "damping": {"local": {"normal": 0.6 if switched else zeta}},
+            "run": {"duration": 1.0, "gravity": 0.0, "turn_on": {"skip": True}},
+        },
+        dt=1.0,
+    )
+    if switched:
+        p = s.phase
+        s.phase = Phase(p.alpha_global, p.alpha_local, np.full_like(p.zn, zeta), p.zs, True)
+    meff = 1.0 / s.inv_m.sum()
+    wd = math.sqrt(k / meff) * math.sqrt(1.0 - zeta * zeta)
+    s.dt = (math.pi / wd) / 50.0
+    s.vx[:] = in_sorted_order(s, [0.5, -0.5])
+    s.advance(int((0.02 / 1.0 + 3.0 * math.pi / wd) / s.dt))  # approach, contact, fly off
+    gap = abs(s.x[1] - s.x[0]) - (r1 + r2)
+    assert gap > 0.0  # separated again
+    v = s.by_gid(s.vx)
+    e = (v[1] - v[0]) / 1.0
+    assert e == pytest.approx(no_tension_restitution(zeta), rel=0.02)
 
 
 # -- no tension ----------------------------------------------------------------------------------
