@@ -23,8 +23,9 @@ kernels by :func:`pack_laws` into ``laws`` = (law (nm, nm, 6): kn, ks, mu = tan 
 zeta_n, zeta_s; envelope count, envelope sigma, envelope tau); the plan decides whether the
 frictional (shear) branch and the dashpots run. A pair's dashpot coefficients (cn, cs) depend
 only on its two discs and the phase's ratios: :func:`pair_dashpots` computes them once per list
-build, aligned with the pair list (the pair loop then has a square root and one division per
-pair, not two or four). The laws are written once, per pair
+build, aligned with the pair list (the pair loop then takes one square root and one division
+per pair, where m_eff and the dashpots took a division and up to two more square roots). The
+laws are written once, per pair
 (:func:`row_contact`, with :func:`pair_contact` reading the row owner's values) and per
 disc-element contact (:func:`element_contact`); the step's fused pass and the one-evaluation
 kernels here use them.
