@@ -269,6 +269,11 @@ class Stepper:
     @phase.setter
     def phase(self, p: Phase) -> None:
         self._phase = p
+        # Packed once per phase: packing them for every call of the step loop took 4 % of the
+        # seed case's run (9487 calls).
+        t = self.t
+        self._laws = contacts.pack_laws(t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n,
+                                        t.env_sig, t.env_tau)  # fmt: skip
         if hasattr(self, "pairs"):  # else the first list build computes them
             self._pair_dashpots()
 
@@ -284,10 +289,9 @@ class Stepper:
             self.pair_damp = (np.zeros(0), np.zeros(0))
 
     def laws(self) -> tuple[np.ndarray, ...]:
-        """The contact-law tables the kernels take, with this phase's dashpot ratios."""
-        t, p = self.t, self.phase
-        return contacts.pack_laws(t.kn, t.ks, t.mu, t.coh, p.zn, p.zs, t.env_n, t.env_sig,
-                                  t.env_tau)  # fmt: skip
+        """The contact-law tables the kernels take, with this phase's dashpot ratios
+        (:func:`tsunami2d.contacts.pack_laws`, packed when the phase is set)."""
+        return self._laws
 
     def set_motion(self, elements: np.ndarray, start: np.ndarray, table: np.ndarray,
                    pivot: np.ndarray) -> None:  # fmt: skip
