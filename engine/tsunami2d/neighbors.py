@@ -93,13 +93,16 @@ def cell_order(x: F64, y: F64, grid: Grid) -> tuple[I64, I64]:
 @nb.njit(parallel=True, **_JIT)
 def _pairs_pass(
     x, y, r, cell_start, members, x0, y0, size, nx, ny, skin, counts, row_start, pair_j, fill,
-    in_cell_order,
+    in_cell_order, buf,
 ):  # fmt: skip
     # One routine for both passes keeps the count and the fill consistent by construction.
+    # The count pass also keeps each row's first buf.shape[1] partners in buf (n, cap): when
+    # no row is longer, they are the list, and the fill pass is not needed (build_pairs).
     # With the discs in cell order (members[m] = m), a cell before disc i's own holds only
     # discs j < i, and so do its own cell's first members: they are not visited (the list is
     # the same, in the same order; the pass does about half the work).
     n = x.size
+    cap = buf.shape[1]
     for i_ in nb.prange(n):
         i = np.uint64(i_)  # unsigned indices: no negative-index wraparound on each access
         cx = min(max(int((x[i] - x0) / size), 0), nx - 1)
@@ -131,6 +134,8 @@ def _pairs_pass(
                     if dx * dx + dy * dy < lim * lim:
                         if fill:
                             pair_j[k] = j
+                        elif k < cap:
+                            buf[i, k] = j
                         k += 1
         if not fill:
             counts[i] = k
@@ -144,23 +149,50 @@ def _prefix(counts):
     return start
 
 
+@nb.njit(**_JIT)
+def _compact(counts, buf):
+    """The list from the count pass's rows kept in buf, when none is longer than buf's width."""
+    row_start = _prefix(counts)
+    pair_j = np.empty(row_start[-1], np.int32)
+    for i in range(counts.size):
+        k0 = row_start[i]
+        for m in range(counts[i]):
+            pair_j[k0 + m] = buf[i, m]
+    return row_start, pair_j
+
+
+# The widest row buffer the count pass fills (build_pairs' row_cap): n x 16 int32 at most.
+MAX_ROW_CAP = 16
+
+
 class PairList(NamedTuple):
     row_start: I64
     pair_j: I32
 
 
 def build_pairs(
-    x: F64, y: F64, r: F64, cell_start: I64, grid: Grid, skin: float, perm: I64 | None = None
+    x: F64,
+    y: F64,
+    r: F64,
+    cell_start: I64,
+    grid: Grid,
+    skin: float,
+    perm: I64 | None = None,
+    row_cap: int = 0,
 ) -> PairList:
     """Half Verlet list of discs whose gap is below ``skin`` (m). Discs are sorted by cell, or
     ``perm`` lists them in cell order (the result of :func:`cell_order` when the arrays were
-    not permuted)."""
+    not permuted). ``row_cap``: the expected longest row (at most MAX_ROW_CAP; 0: unknown).
+    If no row is longer, the list is taken from the count pass and the fill pass is skipped
+    (the same list; the stepper passes the last build's longest row, plus 2)."""
     n = x.size
     members = np.arange(n, dtype=np.int64) if perm is None else perm
     in_cell_order = perm is None
     counts = np.zeros(n, np.int64)
     dummy_i = np.zeros(1, np.int64)
     dummy_j = np.zeros(1, np.int32)
+    cap = row_cap if 0 < row_cap <= MAX_ROW_CAP else 0
+    buf = np.empty((n, cap), np.int32)
     g = grid
     _pairs_pass(
         x,
@@ -179,7 +211,11 @@ def build_pairs(
         dummy_j,
         False,
         in_cell_order,
+        buf,
     )
+    if cap and n and counts.max() <= cap:
+        row_start, pair_j = _compact(counts, buf)
+        return PairList(row_start, pair_j)
     row_start = _prefix(counts)
     pair_j = np.empty(int(row_start[-1]), np.int32)
     _pairs_pass(
@@ -199,6 +235,7 @@ def build_pairs(
         pair_j,
         True,
         in_cell_order,
+        buf,
     )
     return PairList(row_start, pair_j)
 

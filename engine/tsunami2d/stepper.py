@@ -158,6 +158,7 @@ class Stepper:
         self.ehist = np.zeros(0)
         self.hist = np.zeros(0)
         self.pairs: neighbors.PairList
+        self._row_cap = 0  # the longest row of the last list build + 2 (build_pairs)
         self.pair_damp: tuple[np.ndarray, np.ndarray]
         self.cand: neighbors.ElementCandidates
         self._rebuild(first=True)
@@ -205,7 +206,10 @@ class Stepper:
             self.grid,
             self.skin,
             perm=None if sorted_now else perm,
+            row_cap=self._row_cap,
         )
+        # The next build keeps its rows in the count pass if none grows by more than 2.
+        self._row_cap = int(np.diff(self.pairs.row_start).max(initial=0)) + 2
         npairs = self.pairs.pair_j.size
         self.chunks = neighbors.split_chunks(self.pairs, self.nchunks)
         self._pair_dashpots()

@@ -71,6 +71,19 @@ def test_build_pairs_equals_brute_force(seed: int, far: float) -> None:
     # The half list has j > i: the fused step relies on it (integrate.scan_step).
     assert np.all(pl.pair_j > rows)
 
+    # The rows kept by the count pass (row_cap at least the longest row) are the same list,
+    # entry for entry; with a row_cap below the longest row it falls back to the fill pass.
+    longest = int(np.diff(pl.row_start).max())
+    for cap in (longest, longest + 2, longest - 1, neighbors.MAX_ROW_CAP + 1):
+        again = neighbors.build_pairs(x, y, r, cell_start, grid, skin, row_cap=cap)
+        np.testing.assert_array_equal(again.row_start, pl.row_start)
+        np.testing.assert_array_equal(again.pair_j, pl.pair_j)
+    # ... and so with the arrays not permuted (perm: the full stencil).
+    lists = [neighbors.build_pairs(x0, y0, r0, cell_start, grid, skin, perm=perm, row_cap=c)
+             for c in (0, longest + 2)]  # fmt: skip
+    np.testing.assert_array_equal(lists[0].row_start, lists[1].row_start)
+    np.testing.assert_array_equal(lists[0].pair_j, lists[1].pair_j)
+
     # Chunks: every pair whose second disc is in a later chunk is a cross pair, listed once,
     # in list order per chunk, and found again under the chunk of its second disc.
     for nch in (1, 2, 3, 7):
