@@ -154,17 +154,30 @@ def pack_laws(
     )
 
 
-@nb.njit(parallel=True, **_JIT)
-def pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot):
+def pair_dashpots(
+    row_start: np.ndarray,
+    pair_j: np.ndarray,
+    inv_m: np.ndarray,
+    mat: np.ndarray,
+    law: np.ndarray,
+    frictional: bool,
+    mass_dashpot: bool,
+) -> tuple[np.ndarray, np.ndarray]:
     """The dashpot coefficients of every listed pair (i, j), N s/m: (cn, cs), aligned with
     pair_j (cs empty unless ``frictional``), :func:`dashpot` on m_eff = 1 / (1/mi + 1/mj)
     and the ratios (or rates) in ``law``. Constant while the lists and the phase are: the
     stepper computes them at each list build and phase change. The pair law then reads cn[k]
     instead of dividing (and with ratios, taking a square root) for every pair on every step,
-    in the same operations: results are bitwise those of the law computing them itself."""
-    npairs = pair_j.size
-    cn = np.empty(npairs)
-    cs = np.empty(npairs if frictional else 0)
+    in the same operations: results are bitwise those of the law computing them itself.
+    (Allocated by numpy, as every array the step takes is: see neighbors._compact.)"""
+    cn = np.empty(pair_j.size)
+    cs = np.empty(pair_j.size if frictional else 0)
+    _pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot, cn, cs)
+    return cn, cs
+
+
+@nb.njit(parallel=True, **_JIT)
+def _pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot, cn, cs):
     for i in nb.prange(row_start.size - 1):
         imi = inv_m[i]
         mi = mat[i]
@@ -175,7 +188,6 @@ def pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot):
             cn[k] = dashpot(law[mi, mj, ZN], meff, law[mi, mj, KN], mass_dashpot)
             if frictional:
                 cs[k] = dashpot(law[mi, mj, ZS], meff, law[mi, mj, KS], mass_dashpot)
-    return cn, cs
 
 
 @nb.njit(inline="always", **_JIT)
@@ -304,7 +316,9 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
     evaluates the same law inside its fused pass (:func:`tsunami2d.integrate.scan_step`)."""
     law, env_n, env_sig, env_tau = laws
     n = x.size
-    cn, cs = pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot)
+    cn = np.empty(pair_j.size)
+    cs = np.empty(pair_j.size if frictional else 0)
+    _pair_dashpots(row_start, pair_j, inv_m, mat, law, frictional, mass_dashpot, cn, cs)
     for i in nb.prange(n):
         fxi = 0.0
         fyi = 0.0

@@ -150,15 +150,15 @@ def _prefix(counts):
 
 
 @nb.njit(**_JIT)
-def _compact(counts, buf):
-    """The list from the count pass's rows kept in buf, when none is longer than buf's width."""
-    row_start = _prefix(counts)
-    pair_j = np.empty(row_start[-1], np.int32)
+def _compact(counts, buf, row_start, pair_j):
+    """The list from the count pass's rows kept in buf, when none is longer than buf's width,
+    into arrays the caller allocated. (Allocated here and returned, the arrays led to a
+    segfault in a later step of the test suite, not traced; allocated by numpy, as the fill
+    pass's are, they do not.)"""
     for i in range(counts.size):
         k0 = row_start[i]
         for m in range(counts[i]):
             pair_j[k0 + m] = buf[i, m]
-    return row_start, pair_j
 
 
 # The widest row buffer the count pass fills (build_pairs' row_cap): n x 16 int32 at most.
@@ -213,11 +213,11 @@ def build_pairs(
         in_cell_order,
         buf,
     )
-    if cap and n and counts.max() <= cap:
-        row_start, pair_j = _compact(counts, buf)
-        return PairList(row_start, pair_j)
     row_start = _prefix(counts)
     pair_j = np.empty(int(row_start[-1]), np.int32)
+    if cap and n and counts.max() <= cap:
+        _compact(counts, buf, row_start, pair_j)
+        return PairList(row_start, pair_j)
     _pairs_pass(
         x,
         y,
