@@ -15,6 +15,11 @@ from pathlib import Path
 
 import numba
 
+from ._threads import pin_threading_layer
+
+# Before any kernel module defines a parallel kernel (each imports this module first).
+pin_threading_layer()
+
 KERNEL_MODULES = (
     "contacts.py",
     "integrate.py",

@@ -29,8 +29,10 @@ def _fmt_errors(exc: ValidationError) -> str:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from . import load_scene, plan
+    from ._threads import describe_policy
 
     print(plan(load_scene(args.scene)))
+    print(describe_policy())
     return 0
 
 
@@ -81,6 +83,7 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
         f"steps             {s.turn_on_steps} turn-on ({s.turn_on_time:.3g} s) + {s.steps} dynamic",
         f"wall time         {s.wall_time:.2f} s (JIT compile {s.compile_time:.2f} s)",
         f"particle-steps/s  {s.particle_steps_per_second:,.3g}",
+        f"threads           {s.threads}",
     ]
     if s.removed_discs:
         lines.append(f"removed discs     {s.removed_discs} left the domain (domain.on_exit)")
@@ -153,7 +156,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         bar.set_postfix_str(f"{rate:,.0f} steps/s", refresh=True)
 
     try:
-        summary = simulate(scene, out, progress=progress)
+        summary = simulate(scene, out, progress=progress, threads=args.threads)
     except NumericalInstability as exc:
         bar.close()
         print(f"numerical instability: {exc}", file=sys.stderr)
@@ -199,6 +202,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scene")
     p.add_argument("--out", help="result file (default results/<scene>.h5)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads for the kernels (default: one for small models, else the idle cores; "
+        "results do not depend on it)",
+    )
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("plan", help="list the physics terms a scene switches on")
     p.add_argument("scene")

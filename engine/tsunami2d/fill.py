@@ -134,6 +134,7 @@ def _settle(
     """Gravity turn-on (the scene's own, tsunami2d.run) of the discs inside the polygon
     ``walls`` (edges moved ``inset`` in); returns the settled centres. ``progress`` gets
     the turn-on's reports as phase "fill" (the first 5 % of an analysis)."""
+    from ._threads import ThreadGovernor
     from .model import build_model
     from .physics_plan import make_plan
     from .run import _domain, _phase, _turn_on, time_step
@@ -159,14 +160,19 @@ def _settle(
     model = build_model(scene)
     plan = make_plan(scene)
     dt, _ = time_step(scene, model)
+    governor = ThreadGovernor(model.n_discs)
     s = Stepper(model, plan, dt)
+    s.governor = governor
     s.phase = _phase(scene, model, plan, turn_on=True)
     t0 = time.perf_counter() if wall0 is None else wall0
     # The fill starts at rest, so KE/PE is tiny until it has fallen: not settled before two
     # free-fall times over its height.
     fall = 2.0 * math.sqrt(2.0 * float(np.ptp(y) + 2.0 * r.max()) / gravity)
-    _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill", share=0.05,
-             min_steps=int(math.ceil(fall / dt)))  # fmt: skip
+    try:
+        _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill",
+                 share=0.05, min_steps=int(math.ceil(fall / dt)))  # fmt: skip
+    finally:
+        governor.close()
     return s.by_gid(s.x), s.by_gid(s.y)
 
 

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from ._threads import ThreadGovernor
 from .disturbances import Disturbance, build_events, build_kinematics
 from .errors import NumericalInstability, TurnOnFailed
 from .integrate import finite_check
@@ -73,6 +74,7 @@ class RunSummary:
     particle_steps_per_second: float
     rebuilds: int
     removed_discs: int
+    threads: str = ""  # threads and threading layer the kernels ran on, and why
     recorders: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
@@ -288,13 +290,15 @@ def simulate(
     *,
     progress: Callable[[Progress], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    threads: int | None = None,
 ) -> RunSummary:
     """Run an analysis (turn-on, then the dynamic analysis) and write results to ``out``.
 
     ``scene`` may be a Scene, a dict, a JSON string or a path. Returns a :class:`RunSummary`
     in SI units; raises :class:`NumericalInstability` (after closing partial results) if the
     run goes wrong. ``should_stop`` is polled between chunks: a True answer ends the run with
-    status "cancelled".
+    status "cancelled". ``threads``: how many threads the kernels use (default: chosen from
+    the model's size and the idle cores, :mod:`tsunami2d._threads`; results do not depend on it).
     """
     wall0 = time.perf_counter()
     if isinstance(scene, os.PathLike) or (isinstance(scene, str) and scene.endswith(".json")):
@@ -306,6 +310,27 @@ def simulate(
     plan = make_plan(si)
     model = build_model(si, progress=progress, wall0=wall0)
     dt, dtc = time_step(si, model)
+    governor = ThreadGovernor(model.n_discs, threads)
+    try:
+        return _analyse(si, user_scene, plan, model, dt, dtc, governor, out, progress,
+                        should_stop, wall0)  # fmt: skip
+    finally:
+        governor.close()
+
+
+def _analyse(
+    si: Scene,
+    user_scene: Scene,
+    plan: Plan,
+    model: Model,
+    dt: float,
+    dtc: float,
+    governor: ThreadGovernor,
+    out: str | os.PathLike[str] | None,
+    progress: Callable[[Progress], None] | None,
+    should_stop: Callable[[], bool] | None,
+    wall0: float,
+) -> RunSummary:
     rc = si.run
     # Compiling (or loading from the disk cache) every kernel on a two-disc model keeps the JIT
     # cost out of the step rate, and shows it; first, as the stepper's setup below builds its
@@ -314,6 +339,7 @@ def simulate(
     warm_up(plan)
     t_compile = time.perf_counter() - c0
     s = Stepper(model, plan, dt, skin=rc.skin_factor * float(model.r.max()))
+    s.governor = governor
     domain = _domain(si, model)
     writer = None
     if out is not None:
@@ -383,6 +409,7 @@ def simulate(
         particle_steps_per_second=model.n_discs * total_steps / max(wall - t_compile, 1e-9),
         rebuilds=s.rebuilds,
         removed_discs=s.removed,
+        threads=governor.describe(),
         recorders={k: r.summary() for k, r in recs.items()},
         warnings=warnings,
     )

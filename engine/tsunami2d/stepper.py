@@ -18,6 +18,7 @@ import numba
 import numpy as np
 
 from . import contacts, integrate, neighbors, wall_loads
+from ._threads import ThreadGovernor
 from .model import Model
 from .physics_plan import Plan
 from .plan_key import StepPlan
@@ -81,6 +82,8 @@ class Stepper:
         ``chunks``: how many contiguous chunks the step's fused pass sweeps in parallel
         (default one per thread); results do not depend on it."""
         self.model = model
+        #: Set by the run: matches the thread count to the idle cores between calls.
+        self.governor: ThreadGovernor | None = None
         self.mass_dashpot = bool(mass_dashpot)
         self.plan = plan
         self.dt = float(dt)
@@ -343,6 +346,8 @@ class Stepper:
         return self.work_ahead, self.diss_ahead
 
     def _advance(self, nsteps: int, stop_before_drift: bool) -> None:
+        if self.governor is not None:
+            self.governor.recheck()
         p = self.phase
         # The fused pass is compiled for exactly the terms this plan and phase switch on.
         plan = StepPlan.of(frictional=self.frictional, rotate=self.rotate, damped=p.damped,

@@ -375,15 +375,12 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
         pytest.skip("needs 2 threads")
     scene = box(sample_interval=0.01, energy=True)
     scene["run"]["duration"] = 0.05
-    before = numba.get_num_threads()
     results = []
-    try:
-        for n in (1, 2):
-            numba.set_num_threads(n)
-            s = tsunami2d.simulate(scene)
-            results.append((s.rebuilds, s.recorders["energy"]))
-    finally:
-        numba.set_num_threads(before)
+    for n in (1, 2):
+        # Asked for explicitly: the automatic choice runs a model this small on one thread.
+        s = tsunami2d.simulate(scene, threads=n)
+        assert s.threads.startswith(f"{n} thread")
+        results.append((s.rebuilds, s.recorders["energy"]))
     assert results[0] == results[1]
 
 
