@@ -59,7 +59,7 @@ ERRORS = {
 CHILD = r"""
 import json, math, resource, sys, time, pathlib, tempfile
 import tsunami2d
-from tsunami2d import validation as V
+from tsunami2d.analysis import validation as V
 case, kw = sys.argv[1], json.loads(sys.argv[2])
 out = pathlib.Path(tempfile.mkdtemp()) / "r.h5"
 if case == "seed":

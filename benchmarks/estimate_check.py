@@ -13,7 +13,7 @@ import pathlib
 import time
 
 import tsunami2d
-from tsunami2d.cost import calibrate
+from tsunami2d.run.cost import calibrate
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 SCENES = (

@@ -1,11 +1,11 @@
 """Solitary-wave run-up on a 1:19.85 beach (reference case 4) against Synolakis (1987).
 
-Runs :func:`tsunami2d.validation_runup.solitary_beach` for the laboratory points whose run-up is
-resolvable (at least one disc diameter, 2 r) at each resolution, plus variants of the fill and
-the contact damping at H / d = 0.3, one after another in this process (single-threaded), and
-prints a table: H / d target and measured, R / d measured, Synolakis' law and his laboratory
-figure, the error against the laboratory, wall time and discs. About 9.5 minutes on the
-2-core project machine.
+Runs :func:`tsunami2d.analysis.validation_runup.solitary_beach` for the laboratory points
+whose run-up is resolvable (at least one disc diameter, 2 r) at each resolution, plus variants
+of the fill and the contact damping at H / d = 0.3, one after another in this process
+(single-threaded), and prints a table: H / d target and measured, R / d measured, Synolakis'
+law and his laboratory figure, the error against the laboratory, wall time and discs. About
+9.5 minutes on the 2-core project machine.
 
     OMP_WAIT_POLICY=PASSIVE NUMBA_NUM_THREADS=1 python benchmarks/runup_synolakis.py [--quick]
 """
@@ -20,7 +20,7 @@ import time
 from typing import Any
 
 import tsunami2d
-from tsunami2d import validation_runup as V
+from tsunami2d.analysis import validation_runup as V
 
 #: (label, builder kwargs): the lab points at d / r = 10 and 20, then variants at H / d = 0.3.
 RESOLUTIONS = (10.0, 20.0)

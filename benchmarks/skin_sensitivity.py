@@ -24,9 +24,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "engine"))
 
-from tsunami2d.model import build_model  # noqa: E402
-from tsunami2d.run import simulate  # noqa: E402
+from tsunami2d.run.simulate import simulate  # noqa: E402
 from tsunami2d.scene import Scene, load_scene, to_si  # noqa: E402
+from tsunami2d.setup.model import build_model  # noqa: E402
 
 
 def largest_radius(scene: Scene) -> float:

@@ -27,8 +27,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import vs_lammps as vl  # noqa: E402
 
-from tsunami2d import contacts, integrate  # noqa: E402
-from tsunami2d.plan_key import StepPlan  # noqa: E402
+from tsunami2d.dem import contacts, integrate  # noqa: E402
+from tsunami2d.planning.key import StepPlan  # noqa: E402
 
 
 @nb.njit(cache=False)

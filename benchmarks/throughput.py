@@ -21,10 +21,11 @@ import time
 import numba
 import numpy as np
 
-from tsunami2d.model import build_model, critical_time_step
-from tsunami2d.physics_plan import make_plan
+from tsunami2d.dem.stepper import Stepper
+from tsunami2d.planning.terms import make_plan
 from tsunami2d.scene import parse_scene
-from tsunami2d.stepper import Stepper
+from tsunami2d.setup.model import build_model
+from tsunami2d.setup.timestep import critical_time_step
 
 
 def bed_scene(n: int, friction: float) -> dict:

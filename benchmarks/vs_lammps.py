@@ -70,7 +70,7 @@ if __name__ == "__main__" and "--engine-worker" not in sys.argv:
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
 
 if TYPE_CHECKING:
-    from tsunami2d.stepper import Stepper
+    from tsunami2d.dem.stepper import Stepper
 
 # -- the shared physics (LJ units) -------------------------------------------------------------
 KN = 2.0e5  # normal spring, force/distance
@@ -122,7 +122,7 @@ def disc_mass(r: np.ndarray) -> np.ndarray:
 
 # -- the engine side -----------------------------------------------------------------------------
 def _plan(frictional: bool, walls: bool) -> object:
-    from tsunami2d.physics_plan import Plan, Term
+    from tsunami2d.planning.terms import Plan, Term
 
     why = "vs_lammps benchmark"
     flags = {
@@ -137,7 +137,7 @@ def _plan(frictional: bool, walls: bool) -> object:
 
 
 def _tables(frictional: bool, zn: float, zs: float) -> object:
-    from tsunami2d.model import PairTables
+    from tsunami2d.dem.system import PairTables
 
     one = np.ones((1, 1))
     return PairTables(
@@ -157,8 +157,8 @@ def make_stepper(bed: Bed, frictional: bool, walls: bool = True, settle: bool = 
     """An engine Stepper on ``bed``: one material for discs and walls; the dashpot tables hold
     gamma_n, gamma_t (for :func:`advance`, which runs them as m_eff gamma), or, with ``settle``,
     damping ratios 0.1 for the engine's own law."""
-    from tsunami2d.model import Model
-    from tsunami2d.stepper import Phase, Stepper
+    from tsunami2d.dem.stepper import Phase, Stepper
+    from tsunami2d.dem.system import Model
 
     n = bed.n
     w, h, t = bed.width, bed.height, 2.0
@@ -239,7 +239,7 @@ def contacts(s: Stepper) -> tuple[int, int]:
     j = s.pairs.pair_j.astype(np.int64)
     d2 = (s.x[j] - s.x[i]) ** 2 + (s.y[j] - s.y[i]) ** 2
     pairs = int(np.count_nonzero(d2 < (s.r[i] + s.r[j]) ** 2))
-    from tsunami2d import contacts as c
+    from tsunami2d.dem import contacts as c
 
     ci = np.repeat(np.arange(s.n), np.diff(s.cand.start))
     gap, _, _ = c.element_gaps(s.x, s.y, s.r, ci, s.cand.elem.astype(np.int64), s.corners)
@@ -301,7 +301,7 @@ def settle(bed: Bed, steps: int = 40000, dt: float = 5e-4) -> Bed:
     200 x 50 tile the floor then carries the weight to 1e-3 and KE / (m g d N) ~ 1e-6. A
     frictionless equilibrium is also one with friction (the shear springs start unloaded and
     nothing loads them)."""
-    from tsunami2d.stepper import Phase
+    from tsunami2d.dem.stepper import Phase
 
     s = make_stepper(bed, frictional=False, walls=False, settle=True)
     s.dt = dt
@@ -487,7 +487,7 @@ def engine_worker(args: argparse.Namespace) -> None:
     import numba
 
     t0 = time.perf_counter()
-    from tsunami2d import integrate  # noqa: F401  (import cost counted with the warm-up)
+    from tsunami2d.dem import integrate  # noqa: F401  (import cost counted with the warm-up)
 
     z = np.load(args.bed)
     bed = Bed(z["x"], z["y"], z["r"], float(z["width"]), float(z["height"]))

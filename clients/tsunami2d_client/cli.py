@@ -375,7 +375,7 @@ def _plots(h5: Path, out: Path) -> list[Path]:
         import matplotlib  # noqa: F401
 
         from tsunami2d import open_result
-        from tsunami2d.plot import plot_result
+        from tsunami2d.analysis.plot import plot_result
     except ImportError as exc:
         print(f"plots skipped: they need matplotlib and the engine ({exc})", file=sys.stderr)
         return []

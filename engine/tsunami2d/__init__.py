@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from tsunami2d.core.version import __version__
 
 __all__ = [
     "NumericalInstability",
@@ -34,17 +34,17 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from .cost import Estimate
-    from .errors import NumericalInstability
-    from .physics_plan import Plan
-    from .results import Result
-    from .run import RunSummary
-    from .scene import Scene
+    from tsunami2d.core.errors import NumericalInstability
+    from tsunami2d.planning.terms import Plan
+    from tsunami2d.results.reader import Result
+    from tsunami2d.run.cost import Estimate
+    from tsunami2d.run.simulate import RunSummary
+    from tsunami2d.scene import Scene
 
 
 def load_scene(path: Any) -> Scene:
     """Read and validate a scene JSON file (kept in the units it is written in)."""
-    from .scene import load_scene as _load
+    from tsunami2d.scene import load_scene as _load
 
     return _load(path)
 
@@ -52,15 +52,15 @@ def load_scene(path: Any) -> Scene:
 def parse_scene(data: Any, **kwargs: Any) -> Scene:
     """Validate a scene given as a dict or JSON string; raises pydantic.ValidationError.
     Keywords: ``base_dir`` (where CSV tables are found), ``allow_files``."""
-    from .scene import parse_scene as _parse
+    from tsunami2d.scene import parse_scene as _parse
 
     return _parse(data, **kwargs)
 
 
 def plan(scene: Any) -> Plan:
     """The physics plan of a scene (Scene, dict or path): each term on/off with its reason."""
-    from .physics_plan import make_plan
-    from .scene import parse_scene as _parse
+    from tsunami2d.planning.terms import make_plan
+    from tsunami2d.scene import parse_scene as _parse
 
     if isinstance(scene, str) and scene.endswith(".json"):
         scene = load_scene(scene)
@@ -69,7 +69,7 @@ def plan(scene: Any) -> Plan:
 
 def estimate(scene: Any) -> Estimate:
     """Zones, time step, steps and a wall-time figure of a scene, without running it."""
-    from .cost import estimate as _estimate
+    from tsunami2d.run.cost import estimate as _estimate
 
     if isinstance(scene, str) and scene.endswith(".json"):
         scene = load_scene(scene)
@@ -78,25 +78,25 @@ def estimate(scene: Any) -> Estimate:
 
 def simulate(scene: Any, out: Any = None, **kwargs: Any) -> RunSummary:
     """Run an analysis; see :func:`tsunami2d.run.simulate`."""
-    from .run import simulate as _simulate
+    from tsunami2d.run.simulate import simulate as _simulate
 
     return _simulate(scene, out, **kwargs)
 
 
 def open_result(path: Any, **kwargs: Any) -> Result:
-    """Read a result file; see :func:`tsunami2d.results.open_result`."""
-    from .results import open_result as _open
+    """Read a result file; see :func:`tsunami2d.results.reader.open_result`."""
+    from tsunami2d.results.reader import open_result as _open
 
     return _open(path, **kwargs)
 
 
 def __getattr__(name: str) -> Any:
     if name == "NumericalInstability":
-        from .errors import NumericalInstability
+        from tsunami2d.core.errors import NumericalInstability
 
         return NumericalInstability
     if name == "Scene":
-        from .scene.schema import Scene
+        from tsunami2d.scene.schema import Scene
 
         return Scene
     raise AttributeError(name)

@@ -28,8 +28,8 @@ def _fmt_errors(exc: ValidationError) -> str:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from . import load_scene, plan
-    from ._threads import describe_policy
+    from tsunami2d import load_scene, plan
+    from tsunami2d.core.threads import describe_policy
 
     print(plan(load_scene(args.scene)))
     print(describe_policy())
@@ -37,8 +37,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    from . import estimate
-    from .cost import calibrate
+    from tsunami2d import estimate
+    from tsunami2d.run.cost import calibrate
 
     if args.calibrate:
         c = calibrate()
@@ -69,7 +69,7 @@ def _ratio(value: float | None) -> str:
 
 
 def _summary_lines(summary: Any, units: str) -> list[str]:
-    from .units import from_si, symbol
+    from tsunami2d.core.units import from_si, symbol
 
     def q(value: float, dim: str) -> str:
         return f"{from_si(value, dim, units):,.4g} {symbol(dim, units)}"  # type: ignore[arg-type]
@@ -129,8 +129,8 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from . import load_scene, simulate
-    from .errors import NumericalInstability
+    from tsunami2d import load_scene, simulate
+    from tsunami2d.core.errors import NumericalInstability
 
     scene = load_scene(args.scene)
     out = Path(args.out) if args.out else Path("results") / (Path(args.scene).stem + ".h5")
@@ -171,8 +171,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from . import open_result
-    from .plot import plot_result
+    from tsunami2d import open_result
+    from tsunami2d.analysis.plot import plot_result
 
     result = open_result(args.result)
     out = Path(args.out) if args.out else Path(args.result).with_suffix("")

@@ -233,7 +233,7 @@ def _energy(result: Any) -> dict[str, Any] | None:
 def write_outputs(job_dir: Path, engine_summary: dict[str, Any] | None = None) -> list[str]:
     """Read ``job_dir/result.h5`` and write the JSON summaries and, last, the manifest.
     Returns the ids of the outputs present."""
-    from tsunami2d.results import open_result
+    from tsunami2d.results.reader import open_result
 
     result = open_result(job_dir / RESULT_FILE, load_frames=False)
     outputs: list[str] = []

@@ -1,9 +1,9 @@
 """Admission of a scene: validate, canonicalise, estimate its cost, check it against the limits.
 
 Everything here happens before a job is queued, so an over-limit scene costs nothing but this
-check. The disc count comes from :func:`tsunami2d.model.build_model` on the SI scene (after a
+check. The disc count comes from :func:`tsunami2d.setup.model.build_model` on the SI scene (after a
 cheap area estimate that turns away absurd scenes before any packing is built); the number of
-steps from :func:`tsunami2d.model.critical_time_step` and ``run.safety_factor`` (or the fixed
+steps from :func:`tsunami2d.setup.model.critical_time_step` and ``run.safety_factor`` (or the fixed
 ``run.time_step``), counting the turn-on at its ``max_time`` (its worst case).
 """
 
@@ -79,8 +79,8 @@ def _rough_disc_count(si: Any) -> int:
 def estimate(si: Any, settings: Settings) -> dict[str, Any]:
     """Disc count, time step and steps of an SI scene; raises :class:`Problem` (422) as soon
     as one exceeds the limits."""
-    from tsunami2d.model import build_model
-    from tsunami2d.run import time_step
+    from tsunami2d.setup.model import build_model
+    from tsunami2d.setup.timestep import time_step
 
     rough = _rough_disc_count(si)
     if rough > 1.5 * settings.max_discs + 1000:

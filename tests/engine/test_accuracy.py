@@ -1,4 +1,4 @@
-"""Accuracy presets (tsunami2d.accuracy) and the cost estimate (tsunami2d.cost)."""
+"""Accuracy presets (tsunami2d.scene.presets) and the cost estimate (tsunami2d.run.cost)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pydantic
 import pytest
 
 import tsunami2d
-from tsunami2d import validation as V
-from tsunami2d.accuracy import PRESETS
+from tsunami2d.analysis import validation as V
 from tsunami2d.scene import parse_scene, to_si
+from tsunami2d.scene.presets import PRESETS
 
 G = 9.80665
 
@@ -92,7 +92,7 @@ def test_estimate_reports_preset_errors_and_bounds() -> None:
 
 
 def test_calibration_measures_a_positive_cost_per_particle_step() -> None:
-    from tsunami2d.cost import calibrate
+    from tsunami2d.run.cost import calibrate
 
     c = calibrate(write=False)
     assert c["c1"] > 0 and c["c0"] >= 0

@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
 import vs_lammps as vl  # noqa: E402  (benchmarks/ is not a package)
 
-from tsunami2d import contacts  # noqa: E402
+from tsunami2d.dem import contacts  # noqa: E402
 
 STEPS = 1000
 RTOL = 1e-6

@@ -1,4 +1,4 @@
-"""Design-check summary (tsunami2d.design_check) against hand calculations.
+"""Design-check summary (tsunami2d.analysis.design_check) against hand calculations.
 
 Synthetic load histories only, no engine run. Each test states its expected value and the
 tolerance. Where the code does the same floating-point operations as the hand calculation,
@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from tsunami2d.design_check import FORMULAS, NOTE, design_check, time_series
+from tsunami2d.analysis.design_check import FORMULAS, NOTE, design_check, time_series
 
 REL = 1e-12  # relative tolerance for exact arithmetic
 

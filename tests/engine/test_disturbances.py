@@ -11,8 +11,8 @@ import pytest
 from pydantic import ValidationError
 
 import tsunami2d
-from tsunami2d.disturbances import history, ramp
 from tsunami2d.scene import load_scene, parse_scene, to_si
+from tsunami2d.setup.kinematics import history, ramp
 
 G = 9.80665
 FLOOR = [[-1.0, -0.2], [3.0, -0.2], [3.0, 0.0], [-1.0, 0.0]]

@@ -1,4 +1,4 @@
-"""Fills made by the engine's dynamics (tsunami2d.fill): "fluid" (settled under gravity to the
+"""Fills made by the engine's dynamics (tsunami2d.setup.fill): "fluid" (settled under gravity to the
 polygon's top edge, the default water fill) and "random" (jammed without gravity)."""
 
 from __future__ import annotations
@@ -8,10 +8,10 @@ import pytest
 from pydantic import ValidationError
 
 from tsunami2d import parse_scene
-from tsunami2d.accuracy import coating_stiffness
-from tsunami2d.fill import MAX_SHRINK, area_fraction, fluid_fill, random_fill
-from tsunami2d.geometry import distance_to_segments, points_in_polygon
+from tsunami2d.core.geometry import distance_to_segments, points_in_polygon
 from tsunami2d.scene.packing import count_estimate
+from tsunami2d.scene.presets import coating_stiffness
+from tsunami2d.setup.fill import MAX_SHRINK, area_fraction, fluid_fill, random_fill
 
 # A concave L-shaped pool, 2 m x 1.5 m.
 POOL = [[0.0, 0.0], [2.0, 0.0], [2.0, 0.6], [0.8, 0.6], [0.8, 1.5], [0.0, 1.5]]

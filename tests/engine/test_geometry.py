@@ -1,4 +1,4 @@
-"""Tests for tsunami2d.geometry against exact, hand-computed results."""
+"""Tests for tsunami2d.core.geometry against exact, hand-computed results."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tsunami2d.geometry import (
+from tsunami2d.core.geometry import (
     convex_polygons_overlap,
     distance_to_segments,
     is_convex,

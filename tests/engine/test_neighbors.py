@@ -1,11 +1,12 @@
-"""Neighbour search (tsunami2d.neighbors) against brute force: the lists must be exact."""
+"""Neighbour search (tsunami2d.grid.neighbors) against brute force: the lists must be exact."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tsunami2d import contacts, neighbors
+from tsunami2d.dem import contacts
+from tsunami2d.grid import neighbors
 
 N_DISCS = 3000
 

@@ -9,7 +9,7 @@ import pytest
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from tsunami2d.geometry import distance_to_segments, points_in_polygon
+from tsunami2d.core.geometry import distance_to_segments, points_in_polygon
 from tsunami2d.scene.packing import count_estimate, fill_polygon
 
 SLACK = 1e-9  # the same relative slack the packer is allowed
@@ -197,7 +197,7 @@ def test_unknown_packing_raises() -> None:
         fill_polygon(box(1, 1), 0.1, "cubic")
     with pytest.raises(ValueError, match="unknown packing"):
         count_estimate(box(1, 1), 0.1, "cubic")
-    # 'random' is a packing, but one that tsunami2d.fill makes (it runs the engine).
+    # 'random' is a packing, but one that tsunami2d.setup.fill makes (it runs the engine).
     with pytest.raises(ValueError, match="random_fill"):
         fill_polygon(box(1, 1), 0.1, "random")
 

@@ -1,7 +1,7 @@
 """Physics of the engine against exact or analytic results.
 
 Each test states the reference solution and why its tolerance is what it is. Most drive the
-:class:`~tsunami2d.stepper.Stepper` directly (a few discs, a few thousand steps); the column and
+:class:`~tsunami2d.dem.stepper.Stepper` directly (a few discs, a few thousand steps); the column and
 the energy budget go through :func:`tsunami2d.simulate` and its recorders.
 """
 
@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 import tsunami2d
-from tsunami2d.model import build_model, critical_time_step
-from tsunami2d.physics_plan import make_plan
+from tsunami2d.dem.stepper import Phase, Stepper
+from tsunami2d.planning.terms import make_plan
 from tsunami2d.scene import parse_scene, to_si
-from tsunami2d.stepper import Phase, Stepper
+from tsunami2d.setup.model import build_model
+from tsunami2d.setup.timestep import critical_time_step
 
 G = 9.80665  # the engine's default (standard) gravity, m/s^2
 

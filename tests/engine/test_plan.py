@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 import tsunami2d
-from tsunami2d.physics_plan import Plan, make_plan
+from tsunami2d.planning.terms import Plan, make_plan
 from tsunami2d.scene import parse_scene
 
 EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "reservoir_rockfall.json"

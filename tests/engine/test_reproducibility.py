@@ -20,9 +20,9 @@ SCRIPT = textwrap.dedent(
     import numpy as np
     import tsunami2d
     from tsunami2d.scene import parse_scene, to_si
-    from tsunami2d.model import build_model
-    from tsunami2d.physics_plan import make_plan
-    from tsunami2d.stepper import Phase, Stepper
+    from tsunami2d.setup.model import build_model
+    from tsunami2d.planning.terms import make_plan
+    from tsunami2d.dem.stepper import Phase, Stepper
     scene = json.loads(sys.argv[1])
     si = to_si(parse_scene(scene))
     s = Stepper(build_model(si), make_plan(si), 2e-5)

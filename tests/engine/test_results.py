@@ -1,4 +1,5 @@
-"""Round trip of the HDF5 result format (tsunami2d.results) and the PNG figures (tsunami2d.plot).
+"""Round trip of the HDF5 result format (tsunami2d.results) and the PNG figures
+(tsunami2d.analysis.plot).
 
 Synthetic data only: no engine run.
 """
@@ -17,14 +18,10 @@ import h5py
 import numpy as np
 import pytest
 
-from tsunami2d import results as results_module
-from tsunami2d.results import (
-    ROLE_NAMES,
-    ResultWriter,
-    WallForces,
-    open_result,
-    partial_path,
-)
+from tsunami2d.results import reader as results_module
+from tsunami2d.results.format import ROLE_NAMES, partial_path
+from tsunami2d.results.reader import WallForces, open_result
+from tsunami2d.results.writer import ResultWriter
 
 SCENE = {"name": "flume", "units": "US", "domain": {"length": 30.0}}
 PLAN = {"dt": 1e-4, "t_end": 2.0, "frame_interval": 0.5}
@@ -296,7 +293,7 @@ def test_only_partial_exists_until_close(tmp_path: pathlib.Path) -> None:
 
 
 def _engine_env() -> dict[str, str]:
-    engine_dir = pathlib.Path(results_module.__file__).resolve().parents[1]
+    engine_dir = pathlib.Path(results_module.__file__).resolve().parents[2]
     old = os.environ.get("PYTHONPATH")
     return {
         **os.environ,
@@ -309,7 +306,7 @@ def test_writer_killed_without_close_leaves_readable_partial(tmp_path: pathlib.P
     child = textwrap.dedent(
         f"""
         import os
-        from tsunami2d.results import ResultWriter
+        from tsunami2d.results.writer import ResultWriter
         w = ResultWriter(
             {str(path)!r}, scene_json="{{}}", units="SI", engine_version="x", plan={{}}
         )
@@ -338,7 +335,7 @@ def test_partial_readable_from_another_process_while_writing(tmp_path: pathlib.P
             s.append(i, 0.1 * i, float(i))
         w.flush()
         code = (
-            "from tsunami2d.results import open_result; "
+            "from tsunami2d.results.reader import open_result; "
             f"r = open_result({str(path)!r}); "
             "print(r.status, len(r.energy.time))"
         )
@@ -467,7 +464,7 @@ def test_peaks_of_known_series() -> None:
 
 def test_plot_result_writes_pngs(tmp_path: pathlib.Path) -> None:
     pytest.importorskip("matplotlib")
-    from tsunami2d.plot import plot_result
+    from tsunami2d.analysis.plot import plot_result
 
     path = tmp_path / "run.h5"
     write_full(path, n_frames=5)
@@ -492,7 +489,7 @@ def test_plot_result_writes_pngs(tmp_path: pathlib.Path) -> None:
 def test_plot_without_matplotlib_gives_clear_error(
     tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from tsunami2d.plot import plot_result
+    from tsunami2d.analysis.plot import plot_result
 
     path = tmp_path / "run.h5"
     make_writer(path).close()

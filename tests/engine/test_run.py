@@ -14,8 +14,9 @@ import pytest
 from pydantic import ValidationError
 
 import tsunami2d
-from tsunami2d.model import build_model, critical_time_step
 from tsunami2d.scene import parse_scene, to_si
+from tsunami2d.setup.model import build_model
+from tsunami2d.setup.timestep import critical_time_step
 
 EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "reservoir_rockfall.json"
 
@@ -270,9 +271,9 @@ def test_the_sample_interval_does_not_decide_when_discs_are_removed(
     tmp_path: pathlib.Path,
 ) -> None:
     """A removed disc is frozen where it left the domain, so when it is removed is part of the
-    physics: it happens every REMOVAL_INTERVAL (tsunami2d/run.py) whatever the outputs. With
-    the same time step, sampling every 0.01 s or 0.05 s gives the same removals and, bitwise,
-    the same discs (before, the removals followed the samples, and the seed case's run-up
+    physics: it happens every REMOVAL_INTERVAL (tsunami2d/run/simulate.py) whatever the outputs.
+    With the same time step, sampling every 0.01 s or 0.05 s gives the same removals and,
+    bitwise, the same discs (before, the removals followed the samples, and the seed case's run-up
     differed by 0.2 % after 20 s between the two)."""
     runs = {}
     for interval in (0.01, 0.05):
@@ -291,8 +292,8 @@ def test_the_sample_interval_does_not_decide_when_discs_are_removed(
 _OUTSIDE_WARM_UP = """
 import json, sys
 import numba.core.dispatcher as d
-import tsunami2d.run as run
-from tsunami2d import stepper
+import tsunami2d.run.simulate as run
+from tsunami2d.dem import stepper
 
 state = {"warm": False, "outside": []}
 compile_for_args = d._DispatcherBase._compile_for_args
@@ -342,8 +343,8 @@ def test_results_do_not_depend_on_the_chunks() -> None:
     between chunks evaluated first; every disc's force is summed in the same order for any
     chunking. So 1, 2 and 7 chunks on one thread give bit-identical trajectories, shear
     springs and energy books (exact), with friction, dashpots, walls and the books on."""
-    from tsunami2d.physics_plan import make_plan
-    from tsunami2d.stepper import Stepper
+    from tsunami2d.dem.stepper import Stepper
+    from tsunami2d.planning.terms import make_plan
 
     scene = box()
     for mat in scene["materials"].values():

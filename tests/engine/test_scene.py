@@ -262,7 +262,7 @@ def test_si_scene_converts_to_itself() -> None:
 def test_us_model_has_si_masses() -> None:
     """62.4 pcf water under g = 32.174 ft/s^2 is 999.5 kg/m^3 whatever the units: a disc of
     2.5 ft radius and thickness 2 ft weighs rho pi r^2 t (exact arithmetic, 1e-12)."""
-    from tsunami2d.model import build_model
+    from tsunami2d.setup.model import build_model
 
     model = build_model(to_si(parse_scene(us_scene())))
     rho = 62.4 * LBF / FT**3 / (32.174 * FT)

@@ -1,4 +1,4 @@
-"""The engine picks its own threading layer and thread count (tsunami2d._threads).
+"""The engine picks its own threading layer and thread count (tsunami2d.core.threads).
 
 Where ``libtbb12`` is installed numba prefers TBB, with which the seed case ran 400x slower
 (25 against 10 000 steps/s, measured) and once never exited; users do not set
@@ -16,7 +16,7 @@ from pathlib import Path
 import numba
 import pytest
 
-from tsunami2d import _threads
+from tsunami2d.core import threads as _threads
 
 #: A water column collapsing in a box: ~100 discs, 500 steps.
 BOX = {

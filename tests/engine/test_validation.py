@@ -1,4 +1,4 @@
-"""Reference cases at a coarse resolution (tsunami2d.validation); finer sweeps run in
+"""Reference cases at a coarse resolution (tsunami2d.analysis.validation); finer sweeps run in
 benchmarks/validation.py. Each tolerance states where it comes from."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import tsunami2d
-from tsunami2d import validation as V
-from tsunami2d.results import Result
+from tsunami2d.analysis import validation as V
+from tsunami2d.results.reader import Result
 
 
 def run(scene: dict, tmp_path: pathlib.Path) -> Result:

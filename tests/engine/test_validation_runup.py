@@ -1,4 +1,4 @@
-"""Reference case 4 (tsunami2d.validation_runup): solitary-wave run-up on a 1:19.85 beach,
+"""Reference case 4 (tsunami2d.analysis.validation_runup): solitary-wave run-up on a 1:19.85 beach,
 against Synolakis (1987). The finer sweep is benchmarks/runup_synolakis.py; what was measured
 and why the target is not met is in docs/accuracy.md.
 
@@ -15,7 +15,7 @@ import math
 import pytest
 
 import tsunami2d
-from tsunami2d import validation_runup as V
+from tsunami2d.analysis import validation_runup as V
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 A disc striking a floor loads it for a few milliseconds. The recorder samples every 0.05 s
 here, far longer than a contact, so a load read only at the sample instants would miss the
-impact entirely. The step loop adds every step's load (tsunami2d.wall_loads), and these tests
+impact entirely. The step loop adds every step's load (tsunami2d.dem.wall_loads), and these tests
 check that what is recorded is the impact's physics, not a chance sample of it.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import tsunami2d
-from tsunami2d.results import WallForces
+from tsunami2d.results.reader import WallForces
 
 G = 9.80665
 R, DENSITY, K_PAIR = 0.1, 2650.0, 1e7  # m, kg/m^3, N/m (two coatings of 2 K_PAIR in series)
@@ -74,7 +74,7 @@ def test_impact_peak_is_the_analytic_one(tmp_path: Any) -> None:
     # ... while the interval means carry the contact (the mean of a half sine over 0.05 s).
     assert floor.force_nt[:, 0].max() > 0.1 * peak
     if importlib.util.find_spec("matplotlib") is not None:  # the figure draws both
-        from tsunami2d.plot import plot_result
+        from tsunami2d.analysis.plot import plot_result
 
         names = [p.name for p in plot_result(tsunami2d.open_result(out), tmp_path / "fig")]
         assert "wall_forces.png" in names

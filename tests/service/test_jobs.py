@@ -251,7 +251,7 @@ def test_a_job_dismissed_while_its_fluid_fill_settles_stops_there(tmp_path: path
     """The fill's settling reports progress as phase 'fill' (before the model exists, so the
     engine polls no cancel flag yet): a dismissed job stops at the first report, with a
     message that says what it was doing."""
-    from tsunami2d.run import Progress
+    from tsunami2d.core.progress import Progress
     from tsunami2d_service.jobs.worker import Stopped, Task, _Monitor
 
     task = Task("j", 1, "{}", str(tmp_path), str(tmp_path / "db"), progress_interval=0.0)

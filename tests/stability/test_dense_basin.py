@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import tsunami2d
-from tsunami2d.geometry import points_in_polygon
+from tsunami2d.core.geometry import points_in_polygon
 
 R = 10.0  # m, disc radius
 COLS, ROWS = 1000, 100  # hexagonal lattice: ~1e5 discs

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import tsunami2d
-from tsunami2d.geometry import points_in_polygon
+from tsunami2d.core.geometry import points_in_polygon
 
 FT = 0.3048
 
@@ -168,8 +168,8 @@ def test_user_time_step_beyond_the_stable_limits_is_refused(tmp_path: Any) -> No
     at run.time_step with the limit and the fix, nothing written."""
     from pydantic import ValidationError
 
-    from tsunami2d.model import build_model
     from tsunami2d.scene import parse_scene, to_si
+    from tsunami2d.setup.model import build_model
 
     sc = basin()
     sc["materials"]["rock"] = {"unit_weight": 150.0, "normal_stiffness": 1e7}

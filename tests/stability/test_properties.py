@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tsunami2d
-from tsunami2d.geometry import points_in_polygon
+from tsunami2d.core.geometry import points_in_polygon
 
 #: Bounds of the energy books, fractions of max(initial potential energy, input work).
 #: Gain: energy the numerics create, the signature of an instability; the watchdog stops a

@@ -15,9 +15,9 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from ..units import Dim, factor, scale_numbers
-from .schema import ROLE_CODES, DiscBody, Element, Material, Scene, check_history
-from .validate import check_scene
+from tsunami2d.core.units import Dim, factor, scale_numbers
+from tsunami2d.scene.schema import ROLE_CODES, DiscBody, Element, Material, Scene, check_history
+from tsunami2d.scene.validate import check_scene
 
 __all__ = [
     "ROLE_CODES",
@@ -128,9 +128,9 @@ def _convert_value(value: Any, f_of: typing.Callable[[str], float]) -> Any:
 
 def to_si(scene: Scene) -> Scene:
     """Return an SI copy of ``scene`` (``units="SI"``) with its accuracy preset applied
-    (:mod:`tsunami2d.accuracy`); SI scenes without a preset come back unchanged."""
-    from ..accuracy import apply_preset
-    from ..units import STANDARD_GRAVITY
+    (:mod:`tsunami2d.scene.presets`); SI scenes without a preset come back unchanged."""
+    from tsunami2d.core.units import STANDARD_GRAVITY
+    from tsunami2d.scene.presets import apply_preset
 
     if scene.units == "SI" and scene.run.accuracy is None:
         return scene

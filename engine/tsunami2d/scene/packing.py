@@ -23,7 +23,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tsunami2d.geometry import as_polygon, distance_to_segments, points_in_polygon, polygon_area
+from tsunami2d.core.geometry import (
+    as_polygon,
+    distance_to_segments,
+    points_in_polygon,
+    polygon_area,
+)
 
 __all__ = ["PACKINGS", "count_estimate", "fill_polygon"]
 
@@ -31,7 +36,7 @@ FloatArray = NDArray[np.float64]
 
 PACKINGS = ("square", "hex", "polydisperse", "random")
 DEFAULT_POLYDISPERSITY = 0.2
-#: Area fraction of the "random" fill's overlapping start (tsunami2d.fill), a little above
+#: Area fraction of the "random" fill's overlapping start (tsunami2d.setup.fill), a little above
 #: random close packing (0.84).
 RANDOM_START_FRACTION = 0.85
 
@@ -75,7 +80,7 @@ def _area_per_disc(radius: float, packing: str) -> float:
     # hex sites) 2r x sqrt(3) r.
     if packing == "square":
         return 4.0 * radius * radius
-    if packing == "random":  # one disc per start site (tsunami2d.fill)
+    if packing == "random":  # one disc per start site (tsunami2d.setup.fill)
         radius = radius / random_start_ratio(DEFAULT_POLYDISPERSITY)
     return 2.0 * math.sqrt(3.0) * radius * radius
 
@@ -171,7 +176,7 @@ def fill_polygon(
     r0 = _check_radius(radius)
     _check_packing(packing)
     if packing == "random":
-        raise ValueError("the 'random' fill is made by tsunami2d.fill.random_fill")
+        raise ValueError("the 'random' fill is made by tsunami2d.setup.fill.random_fill")
     p = float(polydispersity)
     if not (math.isfinite(p) and 0.0 <= p < MAX_POLYDISPERSITY):
         raise ValueError(

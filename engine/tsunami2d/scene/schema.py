@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..units import Dim
+from tsunami2d.core.units import Dim
 
 Length = Annotated[float, Dim("length")]
 Point = tuple[float, float]
@@ -179,7 +179,7 @@ class Element(_Model):
     def _convex(cls, corners: list[Point]) -> list[Point]:
         import numpy as np
 
-        from ..geometry import is_convex
+        from tsunami2d.core.geometry import is_convex
 
         if not is_convex(np.asarray(corners, dtype=float)):
             raise ValueError(

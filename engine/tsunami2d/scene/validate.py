@@ -13,8 +13,8 @@ import numpy as np
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from ..geometry import convex_polygons_overlap, orient_ccw, top_edges
-from .schema import Scene
+from tsunami2d.core.geometry import convex_polygons_overlap, orient_ccw, top_edges
+from tsunami2d.scene.schema import Scene
 
 
 class _Errors:
@@ -65,7 +65,7 @@ def check_scene(scene: Scene) -> Scene:
                         "'fine' to let the preset choose it", None)  # fmt: skip
         if b.fill is not None and b.fill.packing == "fluid":
             poly = orient_ccw(np.asarray(b.fill.polygon, dtype=float))
-            # As tsunami2d.fill.fluid_fill: it tops up on top edges wider than 2.2 radii.
+            # As tsunami2d.setup.fill.fluid_fill: it tops up on top edges wider than 2.2 radii.
             widths = [x1 - x0 for _, x0, x1 in top_edges(poly, float(poly[:, 1].max()))]
             wide = 2.2 * b.fill.radius if b.fill.radius is not None else 0.0
             if not any(w > wide for w in widths):

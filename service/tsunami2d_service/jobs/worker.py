@@ -166,7 +166,7 @@ def run_attempt(task: Task, job_dir: Path, channel: Any) -> Outcome:
     ``channel`` (an object with ``report(progress %, message) -> bool`` and ``running() ->
     bool``, e.g. :class:`Channel` or the Dask channel); never raises for a failed run."""
     from tsunami2d import simulate
-    from tsunami2d.errors import NumericalInstability
+    from tsunami2d.core.errors import NumericalInstability
 
     shutil.rmtree(job_dir, ignore_errors=True)  # what an interrupted attempt left
     job_dir.mkdir(parents=True)

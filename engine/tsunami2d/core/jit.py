@@ -15,27 +15,29 @@ from pathlib import Path
 
 import numba
 
-from ._threads import pin_threading_layer
+from tsunami2d.core.threads import pin_threading_layer
 
 # Before any kernel module defines a parallel kernel (each imports this module first).
 pin_threading_layer()
 
-KERNEL_MODULES = (
-    "contacts.py",
-    "integrate.py",
-    "neighbors.py",
-    "plan_key.py",
-    "wall_loads.py",
-    "_jit.py",
-)
+#: Where the compiled kernels live, relative to the package: every ``.py`` in these folders
+#: (any particle model's kernels) plus these files is hashed.
+KERNEL_DIRS = ("dem", "grid", "sph")
+KERNEL_FILES = ("planning/key.py", "core/jit.py")
+
+
+def kernel_sources() -> list[Path]:
+    """The source files whose code the compiled kernels are made of, in a fixed order."""
+    root = Path(__file__).resolve().parents[1]
+    files = [p for d in KERNEL_DIRS for p in sorted((root / d).glob("*.py"))]
+    return files + [root / f for f in KERNEL_FILES]
 
 
 def kernel_hash() -> str:
     """Hex digest of numba's version and every kernel source: a new value means new code."""
-    here = Path(__file__).resolve().parent
     h = hashlib.sha256(numba.__version__.encode())
-    for name in KERNEL_MODULES:
-        h.update((here / name).read_bytes())
+    for path in kernel_sources():
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 

@@ -14,13 +14,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from . import wall_loads as W
-from .contacts import element_gaps
-from .design_check import design_check
-from .geometry import polygon_area
-from .results import ResultWriter, WallForces, WallPeaks
-from .scene.schema import Scene
-from .stepper import Stepper
+from tsunami2d.analysis.design_check import design_check
+from tsunami2d.core.geometry import polygon_area
+from tsunami2d.dem import wall_loads as W
+from tsunami2d.dem.contacts import element_gaps
+from tsunami2d.dem.stepper import Stepper
+from tsunami2d.results.reader import WallForces, WallPeaks
+from tsunami2d.results.writer import ResultWriter
+from tsunami2d.scene.schema import Scene
 
 WATER = 0
 #: A water disc counts as on the shore when its gap to the element is below this fraction of r.
@@ -201,7 +202,7 @@ class WallRecorder:
     tangential parts on the loaded face, its moment about a point and the push per height bin
     of the face: each row the mean over the steps of its sample interval (the first row, the
     instant t = 0), with the largest loads at any step of the interval
-    (:mod:`tsunami2d.wall_loads` adds every step's load in the step loop)."""
+    (:mod:`tsunami2d.dem.wall_loads` adds every step's load in the step loop)."""
 
     def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
         self.name = spec.element

@@ -1,4 +1,4 @@
-"""PNG figures of a Tsunami2D :class:`~tsunami2d.results.Result`.
+"""PNG figures of a Tsunami2D :class:`~tsunami2d.results.reader.Result`.
 
 matplotlib is optional (``pip install tsunami2d[plot]``) and imported only when
 :func:`plot_result` is called. Figures are drawn with the object-oriented API on an Agg canvas,
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .results import Frames, Result
+    from tsunami2d.results.reader import Frames, Result
 
 __all__ = ["plot_result"]
 

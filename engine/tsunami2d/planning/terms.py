@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from .scene.schema import Scene
+from tsunami2d.scene.schema import Scene
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+from tsunami2d.core import jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True}
 

@@ -3,8 +3,8 @@
 A flume of still depth d with a piston wave-maker at its left end, driven on Goring's (1978)
 solitary-wave trajectory, a flat stretch and then a plane beach of slope 1:19.85 rising well
 above the run-up; a run-up recorder on the beach and gauges on the flat part. The scene is
-built like the other reference cases (tsunami2d.validation): SI, resolution as still depth over
-disc radius, numerical sound speed over sqrt(g d).
+built like the other reference cases (tsunami2d.analysis.validation): SI, resolution as still
+depth over disc radius, numerical sound speed over sqrt(g d).
 
 References
 ----------
@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from .results import Result
-from .validation import G, _box, _materials, _p
+from tsunami2d.analysis.validation import G, _box, _materials, _p
+from tsunami2d.results.reader import Result
 
 #: cot beta of Synolakis' laboratory beach.
 COT_BETA = 19.85
@@ -202,7 +202,7 @@ def measure_runup(res: Result) -> Runup:
 
     * The settled depth d is twice the centre-of-mass height of the water over the flat
       stretch between the gauge and the toe (at the first frame, t = 0), as
-      tsunami2d.validation.measure_hydrostatics does for a basin.
+      tsunami2d.analysis.validation.measure_hydrostatics does for a basin.
     * R is the rise of the water's contact line on the beach (the run-up recorder's elevation)
       above its reading at rest (the median over the first 5 % of the run, before the wave
       arrives): at rest the highest wet contact lies about a disc diameter below the tops of
@@ -210,7 +210,7 @@ def measure_runup(res: Result) -> Runup:
       shoreline, as Synolakis' does. ``runup_recorded`` keeps the recorder's own figure.
     * H is the peak elevation at the flat-stretch gauge above its rest reading, smoothed over
       five samples (a gauge reads the top of discs, rough at the scale of r), as
-      tsunami2d.validation.measure_celerity does.
+      tsunami2d.analysis.validation.measure_celerity does.
     """
     assert res.frames is not None and res.disc_mass is not None and res.gauges is not None
     assert res.disc_radius is not None

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .accuracy import coating_stiffness
-from .results import Result
+from tsunami2d.results.reader import Result
+from tsunami2d.scene.presets import coating_stiffness
 
 G = 9.80665
 

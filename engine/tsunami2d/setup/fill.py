@@ -35,14 +35,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .geometry import (
+from tsunami2d.core.geometry import (
     distance_to_segments,
     orient_ccw,
     points_in_polygon,
     polygon_area,
     top_edges,
 )
-from .scene.packing import fill_polygon, random_start_ratio
+from tsunami2d.scene.packing import fill_polygon, random_start_ratio
 
 FloatArray = NDArray[np.float64]
 
@@ -76,11 +76,11 @@ def _relax(
 ) -> tuple[FloatArray, FloatArray]:
     """Damped contact dynamics of the discs inside the polygon's walls (moved ``inset`` in),
     no gravity."""
-    from .model import build_model
-    from .physics_plan import make_plan
-    from .run import _phase
-    from .scene.schema import Scene
-    from .stepper import Stepper
+    from tsunami2d.dem.stepper import Stepper
+    from tsunami2d.planning.terms import make_plan
+    from tsunami2d.scene.schema import Scene
+    from tsunami2d.setup.assemble import assemble
+    from tsunami2d.setup.phases import phase_of
 
     # Schema validation only: at a concave corner two edge walls overlap, which check_scene
     # refuses in a user's scene but is harmless for a box.
@@ -94,12 +94,12 @@ def _relax(
         "damping": {"global": 0.5, "local": {"normal": 0.7}},
         "run": {"gravity": 0.0, "duration": 1.0, "turn_on": {"skip": True}},
     })  # fmt: skip
-    model = build_model(scene)
+    model = assemble(scene)
     plan = make_plan(scene)
     m = float(np.median(model.mass))
     dt = 0.2 * math.sqrt(m / (0.5 * stiffness))  # two coatings in series
     s = Stepper(model, plan, dt)
-    s.phase = _phase(scene, model, plan, turn_on=False)
+    s.phase = phase_of(scene, model, plan, turn_on=False)
     s.advance(RELAX_STEPS)
     return s.by_gid(s.x), s.by_gid(s.y)
 
@@ -131,15 +131,17 @@ def _settle(
     progress: Callable[[Any], None] | None = None,
     wall0: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Gravity turn-on (the scene's own, tsunami2d.run) of the discs inside the polygon
+    """Gravity turn-on (the scene's own, tsunami2d.run.simulate) of the discs inside the polygon
     ``walls`` (edges moved ``inset`` in); returns the settled centres. ``progress`` gets
     the turn-on's reports as phase "fill" (the first 5 % of an analysis)."""
-    from ._threads import ThreadGovernor
-    from .model import build_model
-    from .physics_plan import make_plan
-    from .run import _domain, _phase, _turn_on, time_step
-    from .scene.schema import Scene
-    from .stepper import Stepper
+    from tsunami2d.core.threads import ThreadGovernor
+    from tsunami2d.dem.settle import turn_on
+    from tsunami2d.dem.stepper import Stepper
+    from tsunami2d.planning.terms import make_plan
+    from tsunami2d.scene.schema import Scene
+    from tsunami2d.setup.assemble import assemble
+    from tsunami2d.setup.phases import domain_box, phase_of
+    from tsunami2d.setup.timestep import time_step
 
     depth = float(np.ptp(walls[:, 1]))
     scene = Scene.model_validate({
@@ -157,19 +159,19 @@ def _settle(
                 "turn_on": {"energy_ratio": 1e-6, "max_overlap": 0.5,
                             "max_time": max(30.0, 100.0 * math.sqrt(depth / gravity))}},
     })  # fmt: skip
-    model = build_model(scene)
+    model = assemble(scene)
     plan = make_plan(scene)
     dt, _ = time_step(scene, model)
     governor = ThreadGovernor(model.n_discs)
     s = Stepper(model, plan, dt)
     s.governor = governor
-    s.phase = _phase(scene, model, plan, turn_on=True)
+    s.phase = phase_of(scene, model, plan, turn_on=True)
     t0 = time.perf_counter() if wall0 is None else wall0
     # The fill starts at rest, so KE/PE is tiny until it has fallen: not settled before two
     # free-fall times over its height.
     fall = 2.0 * math.sqrt(2.0 * float(np.ptp(y) + 2.0 * r.max()) / gravity)
     try:
-        _turn_on(scene, s, _domain(scene, model), progress, None, t0, [], phase="fill",
+        turn_on(scene, s, domain_box(scene, model), progress, None, t0, [], phase="fill",
                  share=0.05, min_steps=int(math.ceil(fall / dt)))  # fmt: skip
     finally:
         governor.close()
@@ -208,10 +210,10 @@ def fluid_fill(
     edges by the overlap their weight presses into them. Output sorted by (y, x).
     ``settle=False`` returns the loose, topped-up discs before settling (for a cost estimate:
     about 6 % more discs than the settled fill keeps). ``progress`` receives the settling's
-    :class:`tsunami2d.run.Progress` (phase "fill"), with wall times from ``wall0``.
+    :class:`tsunami2d.core.progress.Progress` (phase "fill"), with wall times from ``wall0``.
     """
-    from .model import _stiffness
-    from .scene.schema import Material
+    from tsunami2d.scene.schema import Material
+    from tsunami2d.setup.materials import stiffness
 
     p = float(polydispersity) or FLUID_POLYDISPERSITY
     poly = orient_ccw(np.asarray(polygon, dtype=float))
@@ -255,7 +257,7 @@ def fluid_fill(
     if not settle:
         return x, y, r
     mat = Material.model_validate(material)
-    kn, _ = _stiffness(mat, thickness)
+    kn, _ = stiffness(mat, thickness)
     x, y = _settle(
         x, y, r, walls, material, 10.0 * kn, gravity, thickness, clearance, progress, wall0
     )

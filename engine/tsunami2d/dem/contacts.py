@@ -42,7 +42,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+from tsunami2d.core import jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
 
 # fastmath without nnan/ninf: the watchdog's NaN checks must survive optimisation. Without
 # reassoc/contract too: with them, a kernel compiled inside the step loop and the same kernel
@@ -313,7 +313,7 @@ def disc_pairs(x, y, vx, vy, om, r, inv_m, mat, row_start, pair_j, laws, thickne
     """One evaluation of every listed pair's law (:func:`pair_contact`): the force on the row
     owner (pfx, pfy, N) and the shear scalar (pft) per pair, each owner's row sums (fx, fy,
     tq), and, with ``track``, the energy slip dissipates added to ``diss`` (J). The step loop
-    evaluates the same law inside its fused pass (:func:`tsunami2d.integrate.scan_step`)."""
+    evaluates the same law inside its fused pass (:func:`tsunami2d.dem.integrate.scan_step`)."""
     law, env_n, env_sig, env_tau = laws
     n = x.size
     cn = np.empty(pair_j.size)
@@ -497,7 +497,7 @@ def element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart, eelem, corn
     """The element contacts (:func:`element_contact`) of the discs ``edisc`` (those with
     candidates) on their own, in parallel: ecf[k] = (fx, fy, tq, dfx, dfy, dtq) of candidate
     k. (The step evaluates them inside its pass over the discs:
-    :func:`tsunami2d.integrate.scan_step`.)"""
+    :func:`tsunami2d.dem.integrate.scan_step`.)"""
     law, env_n, env_sig, env_tau = laws
     for m in nb.prange(edisc.size):
         # Unsigned indices: no negative-index wraparound on each array access.

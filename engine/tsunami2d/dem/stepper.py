@@ -5,7 +5,7 @@ rebuild; ``gid`` maps back to generation order), the lists, the contact historie
 per-disc energy accumulators. :meth:`Stepper.advance` runs whole steps; with
 ``stop_before_drift`` the last step stops after its kick, so that positions, forces and the
 energy terms all refer to the same instant t_n for the recorders. All stepping goes through
-the compiled loop :func:`tsunami2d.integrate.run_steps`. The plan's flags pick which
+the compiled loop :func:`tsunami2d.dem.integrate.run_steps`. The plan's flags pick which
 kernels and branches run. No Python loop touches a disc or a contact.
 """
 
@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import contacts, integrate, neighbors, wall_loads
-from ._threads import ThreadGovernor
-from .model import Model
-from .physics_plan import Plan
-from .plan_key import StepPlan
-from .scene.schema import RunControl
+from tsunami2d.core.threads import ThreadGovernor
+from tsunami2d.dem import contacts, integrate, wall_loads
+from tsunami2d.dem.system import Model
+from tsunami2d.grid import neighbors
+from tsunami2d.planning.key import StepPlan
+from tsunami2d.planning.terms import Plan
+from tsunami2d.scene.schema import RunControl
 
 # The skin of the Verlet lists over the largest radius when none is given: the scene's default.
 DEFAULT_SKIN_FACTOR: float = RunControl.model_fields["skin_factor"].default
@@ -297,7 +298,7 @@ class Stepper:
 
     def laws(self) -> tuple[np.ndarray, ...]:
         """The contact-law tables the kernels take, with this phase's dashpot ratios
-        (:func:`tsunami2d.contacts.pack_laws`, packed when the phase is set)."""
+        (:func:`tsunami2d.dem.contacts.pack_laws`, packed when the phase is set)."""
         return self._laws
 
     def set_motion(self, elements: np.ndarray, start: np.ndarray, table: np.ndarray,
@@ -557,7 +558,7 @@ def _element_overlaps(s: Stepper, ci: np.ndarray, ce: np.ndarray) -> np.ndarray:
 
 def warm_up(plan: Plan) -> None:
     """Compile (or load from the cache) the kernels a plan uses, on a two-disc model."""
-    from .model import Model, PairTables
+    from tsunami2d.dem.system import Model, PairTables
 
     one = np.ones((1, 1))
     tables = PairTables(

@@ -1,10 +1,10 @@
 """The physics plan as the compiled step sees it: a key whose numba type carries the terms.
 
-:mod:`tsunami2d.physics_plan` decides which terms a scene switches on. The fused step
-(:func:`tsunami2d.integrate.scan_step`) is then compiled for exactly those terms: a
+:mod:`tsunami2d.planning.terms` decides which terms a scene switches on. The fused step
+(:func:`tsunami2d.dem.integrate.scan_step`) is then compiled for exactly those terms: a
 :class:`StepPlan` is passed to the kernels, its numba type is ``StepPlan(bits)``, so numba
 compiles (and caches on disk) one specialisation per set of terms, whose terms are constants
-of its code (:func:`tsunami2d.integrate.chunk_sweep`). A term that is off is not in the machine
+of its code (:func:`tsunami2d.dem.integrate.chunk_sweep`). A term that is off is not in the machine
 code at all: as run-time flags, the branches of the terms that were off cost
 10 % of the step (benchmarks/step_profile.py). Each plan met costs one compile of the fused
 pass, once per machine (the cache keeps it).
@@ -12,7 +12,7 @@ pass, once per machine (the cache keeps it).
 (A plain int made literal with ``numba.literally`` does the same inside the kernels, but every
 call from Python then re-entered the compiler to find the literal version: 84 ms a call. The
 fused pass takes the terms as constants of a closure, pruned before typing, which shortens its
-cold compile; see :func:`tsunami2d.integrate.chunk_sweep`.)
+cold compile; see :func:`tsunami2d.dem.integrate.chunk_sweep`.)
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from numba.extending import (
     unbox,
 )
 
-from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+from tsunami2d.core import jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
 
 # The terms, as bits of the key.
 FRICTIONAL = 1  # shear springs and Mohr-Coulomb slip between discs

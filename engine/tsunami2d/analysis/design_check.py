@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .units import STANDARD_GRAVITY
+from tsunami2d.core.units import STANDARD_GRAVITY
 
 __all__ = ["FORMULAS", "NOTE", "design_check", "time_series"]
 

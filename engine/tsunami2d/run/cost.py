@@ -68,8 +68,8 @@ class Estimate:
 
 
 def _cache_path() -> pathlib.Path:
-    from . import __version__
-    from ._jit import kernel_hash
+    from tsunami2d.core.jit import kernel_hash
+    from tsunami2d.core.version import __version__
 
     threads = os.environ.get("NUMBA_NUM_THREADS") or str(os.cpu_count() or 1)
     root = pathlib.Path(os.environ.get("TSUNAMI2D_CACHE_DIR", "~/.cache/tsunami2d")).expanduser()
@@ -89,7 +89,7 @@ def throughput_model() -> tuple[dict[str, float], str]:
 def _collapse(width_over_radius: float) -> dict[str, Any]:
     """A collapsing water column (the Martin & Moyce case, to T = 3): flowing water whose
     neighbour lists are rebuilt as in real runs, with a light sample output."""
-    from .validation import dam_break
+    from tsunami2d.analysis.validation import dam_break
 
     d = dam_break(width_over_radius, packing="polydisperse", t_end=3.0)
     d["outputs"] = {"sample_interval": d["outputs"]["sample_interval"]}
@@ -99,7 +99,7 @@ def _collapse(width_over_radius: float) -> dict[str, Any]:
 def calibrate(write: bool = True) -> dict[str, float]:
     """Measure c0 and c1 on this machine (a collapsing column of about 200 and of about 3500
     discs, after the kernels are loaded; some 10 s); cache them unless ``write`` is False."""
-    from .run import simulate
+    from tsunami2d.run.simulate import simulate
 
     simulate(_collapse(5.0))  # load (or compile) every kernel first
     pts = []
@@ -134,10 +134,10 @@ def sound_speed(model: Any) -> float:
 def estimate(scene: Any) -> Estimate:
     """Zones, time step, steps, memory and wall time of a scene (Scene, dict or JSON text),
     without running it; and the errors its accuracy preset gave on the reference cases."""
-    from .accuracy import PRESETS, fill_depth
-    from .model import build_model
-    from .run import time_step
-    from .scene import parse_scene, to_si
+    from tsunami2d.scene import parse_scene, to_si
+    from tsunami2d.scene.presets import PRESETS, fill_depth
+    from tsunami2d.setup.model import build_model
+    from tsunami2d.setup.timestep import time_step
 
     si = to_si(parse_scene(scene))
     model = build_model(si, settle_fills=False)  # a fluid fill settles in the run, not here

@@ -23,13 +23,17 @@ import numba as nb
 import numpy as np
 from numba.extending import overload
 
-from . import (
-    _jit,  # noqa: F401  (sets the kernel cache before any kernel is defined)
-    contacts,
-    wall_loads,
+from tsunami2d.dem import contacts, wall_loads
+from tsunami2d.dem.contacts import FASTMATH
+from tsunami2d.planning.key import (
+    CURVED,
+    DAMPED,
+    FRICTIONAL,
+    MASS_DASHPOT,
+    ROTATE,
+    TRACK,
+    StepPlanType,
 )
-from .contacts import FASTMATH
-from .plan_key import CURVED, DAMPED, FRICTIONAL, MASS_DASHPOT, ROTATE, TRACK, StepPlanType
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": FASTMATH}
 # The fused pass, compiled per plan inside the (cached) step loop that calls it.
@@ -147,8 +151,8 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, laws, thickness, dt,
                 damped, track, dash, hist, pair_damp, cf):  # fmt: skip
     """The pairs whose second disc lies in a later chunk (``xk``: pair index, ``xown``: row
     owner), evaluated before the scan moves any disc: cf[q] = (fx, fy, fs, lost, dfx, dfy,
-    dfs, touching 1/0) of :func:`tsunami2d.contacts.pair_contact` (``pair_damp`` = (cn, cs)
-    of :func:`tsunami2d.contacts.pair_dashpots`)."""
+    dfs, touching 1/0) of :func:`tsunami2d.dem.contacts.pair_contact` (``pair_damp`` = (cn, cs)
+    of :func:`tsunami2d.dem.contacts.pair_dashpots`)."""
     law, env_n, env_sig, env_tau = laws
     cn, cs = pair_damp
     for q in nb.prange(xk.size):
@@ -182,8 +186,8 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
     a later chunk (:func:`cross_pairs`, rows of ``cf``: chunk c's are xstart[c]..xstart[c+1]
     in scan order; inc[instart[c]:instart[c+1]] are those whose second disc is in chunk c,
     ascending). ``pair_damp`` = (cn, cs): the pairs' dashpots
-    (:func:`tsunami2d.contacts.pair_dashpots`). A disc's element contacts are evaluated at
-    its turn, before it moves (:func:`tsunami2d.contacts.element_contact`; ``elems`` =
+    (:func:`tsunami2d.dem.contacts.pair_dashpots`). A disc's element contacts are evaluated at
+    its turn, before it moves (:func:`tsunami2d.dem.contacts.element_contact`; ``elems`` =
     (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy) of :func:`run_steps`,
     ``frictional_e``: shear springs on them, ``store``: their forces kept for the wall
     recorders).
@@ -194,7 +198,7 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
     dashpot parts when they are booked. Writes, per chunk, the largest squared displacement
     since the lists were built to ``out_disp2``.
 
-    ``plan`` (:class:`tsunami2d.plan_key.StepPlan`) says which terms are on: the pass is
+    ``plan`` (:class:`tsunami2d.planning.key.StepPlan`) says which terms are on: the pass is
     compiled once per plan, without the code of the terms that are off."""
     raise NotImplementedError("a kernel: called from compiled code (integrate.run_steps)")
 
@@ -494,18 +498,18 @@ def run_steps(
 ):
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
     pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
-    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.neighbors.split_chunks`;
+    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.grid.neighbors.split_chunks`;
     ``scratch`` = (cf, tsum, dsum, edisc), the stepper's buffers for this list build
-    (:meth:`tsunami2d.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
+    (:meth:`tsunami2d.dem.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
     Returns (steps done, drift pending, lists stale): it stops early, before computing forces
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
     built; the caller rebuilds them and calls again. ``pair_damp`` = (cn, cs), the listed
-    pairs' dashpots (:func:`tsunami2d.contacts.pair_dashpots`, empty if not ``damped``); the
+    pairs' dashpots (:func:`tsunami2d.dem.contacts.pair_dashpots`, empty if not ``damped``); the
     plan's ``mass_dashpot`` reads the element contacts' dashpot tables as rates gamma (1/s),
-    c = m_eff gamma (the LAMMPS convention, see :mod:`tsunami2d.contacts`), by default they
+    c = m_eff gamma (the LAMMPS convention, see :mod:`tsunami2d.dem.contacts`), by default they
     are damping ratios. ``plan`` is
-    the :class:`tsunami2d.plan_key.StepPlan` of the same flags, for which the fused pass is
-    compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.wall_loads`: with
+    the :class:`tsunami2d.planning.key.StepPlan` of the same flags, for which the fused pass is
+    compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.dem.wall_loads`: with
     ``store``, every step's load on the recorded elements is added to them (none: no rows)."""
     moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
     bounds, xstart, xk, xown, instart, inc = chunks

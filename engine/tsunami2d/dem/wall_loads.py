@@ -1,9 +1,9 @@
 """The in-loop part of the wall recorder: every step's load on each recorded element.
 
-A wall recorder (:class:`tsunami2d.recorders.WallRecorder`) writes one row per sample interval.
+A wall recorder (:class:`tsunami2d.run.recorders.WallRecorder`) writes one row per sample interval.
 The load of a wall of discs is a train of short contact spikes, so a row taken at the sample
 instant alone would be a random draw from that train: its peak would be the largest draw and
-its integral not the impulse. Instead the step loop (:func:`tsunami2d.integrate.run_steps`)
+its integral not the impulse. Instead the step loop (:func:`tsunami2d.dem.integrate.run_steps`)
 calls :func:`accumulate_walls` after every force evaluation, and the recorder reads from
 ``wacc`` the sums and peaks of the steps since its last row, then clears them:
 
@@ -25,7 +25,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from . import _jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
+from tsunami2d.core import jit  # noqa: F401  (sets the kernel cache before any kernel is defined)
 
 # Columns of ``wgeo`` (per element, set by the recorder): recorded (1/0), moment point (x, y m),
 # face normal (unit), lowest elevation (m), pressure-bin height (m), pressure-bin count.

@@ -1,0 +1,2 @@
+"""What is made of loads and results: the breakwater design check, the reference cases the
+engine is validated against, and figures."""

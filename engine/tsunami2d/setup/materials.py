@@ -1,0 +1,86 @@
+"""Materials of an SI scene as the contact laws need them: springs from stiffness or moduli,
+densities from unit weights, and the material-pair tables (coatings in series, the weaker
+friction and cohesion unless a pair override says otherwise)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tsunami2d.core.units import STANDARD_GRAVITY
+from tsunami2d.dem.system import PairTables
+from tsunami2d.scene.schema import Scene
+
+
+def stiffness(mat: object, thickness: float) -> tuple[float, float]:
+    """Normal and shear spring of a material (N/m per m of thickness times ``thickness``):
+    given directly, or from its bulk and shear modulus (Pa)."""
+    kn = mat.normal_stiffness  # type: ignore[attr-defined]
+    if kn is None:
+        kn = mat.bulk_modulus * thickness  # type: ignore[attr-defined]
+    ks = mat.shear_stiffness  # type: ignore[attr-defined]
+    if ks is None:
+        g = mat.shear_modulus  # type: ignore[attr-defined]
+        ks = g * thickness if g is not None else kn
+    return float(kn), float(ks)
+
+
+def _series(a: float, b: float) -> float:
+    return a * b / (a + b) if a > 0 and b > 0 else 0.0
+
+
+def pair_tables(scene: Scene) -> tuple[list[str], PairTables]:
+    """Material names (the index space) and their pair tables, from an SI scene."""
+    names = list(scene.materials)
+    nm = len(names)
+    kn = np.zeros((nm, nm))
+    ks = np.zeros((nm, nm))
+    mu = np.zeros((nm, nm))
+    coh = np.zeros((nm, nm))
+    zn = np.full((nm, nm), scene.damping.local.normal)
+    zs = np.full((nm, nm), scene.damping.local.shear)
+    env_n = np.zeros((nm, nm), np.int64)
+    env_sig = np.zeros((nm, nm, 8))
+    env_tau = np.zeros((nm, nm, 8))
+    mats = [scene.materials[n] for n in names]
+    springs = [stiffness(m, scene.thickness) for m in mats]
+    for a in range(nm):
+        for b in range(nm):
+            ma, mb = mats[a], mats[b]
+            kn[a, b] = _series(springs[a][0], springs[b][0])
+            ks[a, b] = _series(springs[a][1], springs[b][1])
+            mu[a, b] = math.tan(math.radians(min(ma.friction_angle, mb.friction_angle)))
+            coh[a, b] = min(ma.cohesion, mb.cohesion)
+            env = ma.envelope if ma.envelope is not None else mb.envelope
+            if env is not None:
+                env_n[a, b] = len(env)
+                env_sig[a, b, : len(env)] = [p[0] for p in env]
+                env_tau[a, b, : len(env)] = [p[1] for p in env]
+    for p in scene.pairs:
+        a, b = names.index(p.materials[0]), names.index(p.materials[1])
+        for i, j in ((a, b), (b, a)):
+            if p.friction_angle is not None:
+                mu[i, j] = math.tan(math.radians(p.friction_angle))
+                env_n[i, j] = 0
+            if p.cohesion is not None:
+                coh[i, j] = p.cohesion
+                env_n[i, j] = 0
+            if p.normal_damping is not None:
+                zn[i, j] = p.normal_damping
+            if p.shear_damping is not None:
+                zs[i, j] = p.shear_damping
+    return names, PairTables(kn, ks, mu, coh, zn, zs, env_n, env_sig, env_tau)
+
+
+def density(mat: object, gravity: float) -> float:
+    """Mass density, kg/m^3: given, or unit weight / gravity."""
+    rho = mat.density  # type: ignore[attr-defined]
+    if rho is None:
+        rho = mat.unit_weight / gravity  # type: ignore[attr-defined]
+    return float(rho)
+
+
+def scene_gravity(scene: Scene) -> float:
+    """Gravity of an SI scene, m/s^2."""
+    return scene.run.gravity if scene.run.gravity is not None else STANDARD_GRAVITY["SI"]
