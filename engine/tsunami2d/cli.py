@@ -1,8 +1,10 @@
 """Command line: ``tsunami2d run | plan | estimate | plot`` (and subcommands of other installed
 packages, e.g. the service's ``serve``).
 
-``run`` shows a progress bar (simulated time, steps/s, ETA) and closes with a summary in the
-scene's own units; ``plan`` lists each physics term on or off with its reason; ``plot`` writes
+``run`` estimates the run first and refuses one that would not fit this machine's memory or
+``--max-hours`` (unless ``--force``), shows its progress (a bar on a terminal, a plain line every
+few seconds otherwise, nothing with ``--quiet``) and closes with a summary in the scene's own
+units; ``plan`` lists each physics term on or off with its reason; ``plot`` writes
 PNG figures of a result file.
 """
 
@@ -10,21 +12,47 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 from pydantic import ValidationError
 
+if TYPE_CHECKING:
+    from tsunami2d.core.progress import Progress
 
-def _fmt_errors(exc: ValidationError) -> str:
-    lines = [f"the scene is not valid ({exc.error_count()} problem(s)):"]
-    for e in exc.errors():
-        loc = ".".join(str(p) for p in e["loc"])
-        lines.append(f"  {loc}: {e['msg']}")
-    return "\n".join(lines)
+#: What ``tsunami2d --help`` says first (the module docstring is for readers of the code).
+DESCRIPTION = "Tsunami2D: simulate an impulse tsunami described in a scene file, and plot it."
+EPILOG_EXAMPLES = """\
+examples, the engine's four commands on the seed case:
+  tsunami2d plan examples/reservoir_rockfall.json      what the run will compute, and why
+  tsunami2d estimate examples/reservoir_rockfall.json  its size, memory and wall time
+  tsunami2d run examples/reservoir_rockfall.json       writes results/reservoir_rockfall.h5
+  tsunami2d plot results/reservoir_rockfall.h5         writes PNG figures next to it
+
+'tsunami2d COMMAND --help' lists a command's options."""
+
+
+class UsageError(Exception):
+    """A command line that cannot work (e.g. ``--out`` under a file); exit status 2."""
+
+
+def _fmt_errors(exc: ValidationError, source: str | None = None) -> str:
+    """A scene's validation errors: one line for one problem, else a heading and one line each,
+    every problem located by its field path (``bodies.0.fill.radius``)."""
+    where = f"{source}: " if source else ""
+    problems = [
+        f"{'.'.join(str(p) for p in e['loc']) or '(the scene as a whole)'}: {e['msg']}"
+        for e in exc.errors()
+    ]
+    if len(problems) == 1:
+        return f"error: {where}{problems[0]}"
+    head = f"error: {where}the scene is not valid ({len(problems)} problems):"
+    return "\n".join([head, *(f"  {p}" for p in problems)])
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -37,14 +65,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    from tsunami2d import estimate
+    from tsunami2d import estimate, load_scene
     from tsunami2d.run.cost import calibrate
 
     if args.calibrate:
         c = calibrate()
         print(f"calibrated        {c['c0'] * 1e6:.3g} us per step + {c['c1'] * 1e9:.3g} ns per "
               "particle-step (cached for this machine)")  # fmt: skip
-    e = estimate(args.scene)
+    # Read here, whatever the file's name: tsunami2d.estimate takes only a *.json name as a
+    # path (anything else as JSON text), and load_scene reports where a file is not JSON.
+    e = estimate(load_scene(args.scene))
     print(f"zones             {e.n_discs} discs, {e.n_elements} elements")
     print(f"time step         {e.dt:.4g} s (critical {e.dt_critical:.4g} s)")
     print(f"steps             {e.dynamic_steps} dynamic + ~{e.expected_turn_on_steps} turn-on "
@@ -126,45 +156,167 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
     return lines
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+#: What the progress shows while the kernels compile (numba caches them on disk after).
+COMPILE_TEXT = "compiling kernels (first run only, cached after)"
+#: Seconds between the plain progress lines printed when stdout is not a terminal.
+PLAIN_INTERVAL = 5.0
+#: Time constant of the exponential moving average of the steps/s rate, s: the chunks between
+#: events can be a few steps or thousands, so the raw rate swings by orders of magnitude.
+RATE_TIME_CONSTANT = 2.0
 
+
+class ProgressView:
+    """How ``tsunami2d run`` shows a run's progress (a callable for ``simulate(progress=...)``).
+
+    On a terminal (stdout and stderr both), a bar on stderr redrawn in place; otherwise (a log
+    file, a pipe, CI) a plain line on ``stream`` every :data:`PLAIN_INTERVAL` s and at each new
+    phase. The steps/s rate is smoothed over about :data:`RATE_TIME_CONSTANT` s. ``clock``
+    (s) is for tests.
+    """
+
+    def __init__(
+        self,
+        *,
+        terminal: bool | None = None,
+        stream: TextIO | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.stream = stream if stream is not None else sys.stdout
+        if terminal is None:
+            terminal = sys.stdout.isatty() and sys.stderr.isatty()
+        self.clock = clock
+        self.rate = 0.0  # steps/s, smoothed; 0 until two reports of a phase are in
+        self._phase = ""
+        self._last_time = 0.0
+        self._last_steps = 0
+        self._printed_at = -math.inf
+        self._printed_phase = ""
+        self._done = 0  # per mille shown by the bar
+        self._bar: Any = None
+        if terminal:
+            from tqdm import tqdm
+
+            self._bar = tqdm(
+                total=1000,
+                unit="‰",
+                dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}",
+            )
+
+    def _smooth(self, p: Progress, now: float) -> None:
+        # Steps count from the start of each phase: a new phase starts a new average.
+        if p.phase != self._phase or p.steps < self._last_steps:
+            self._phase, self.rate = p.phase, 0.0
+            self._last_time, self._last_steps = now, p.steps
+            return
+        dt = now - self._last_time
+        if dt <= 0.0:
+            return
+        instant = (p.steps - self._last_steps) / dt
+        weight = 1.0 - math.exp(-dt / RATE_TIME_CONSTANT)
+        self.rate = instant if self.rate == 0.0 else self.rate + weight * (instant - self.rate)
+        self._last_time, self._last_steps = now, p.steps
+
+    def describe(self, p: Progress) -> str:
+        """The phase and simulated time of a report, or what is compiling."""
+        if p.phase == "compile":
+            return COMPILE_TEXT
+        return f"{p.phase:8s} t = {p.time:7.2f} / {p.end_time:g} s"
+
+    def __call__(self, p: Progress) -> None:
+        now = self.clock()
+        self._smooth(p, now)
+        rate = f"{self.rate:,.0f} steps/s" if self.rate > 0.0 else ""
+        if self._bar is not None:
+            done = int(1000 * p.fraction)
+            self._bar.update(max(0, done - self._done))
+            self._done = max(self._done, done)
+            self._bar.set_description(self.describe(p), refresh=False)
+            self._bar.set_postfix_str(rate, refresh=True)
+        elif now - self._printed_at >= PLAIN_INTERVAL or p.phase != self._printed_phase:
+            self._printed_at, self._printed_phase = now, p.phase
+            line = f"{100.0 * p.fraction:5.1f} %  {self.describe(p)}"
+            print(f"{line}  {rate}".rstrip(), file=self.stream, flush=True)
+
+    def close(self, complete: bool = False) -> None:
+        """End the display (the bar filled to the end when ``complete``)."""
+        if self._bar is not None:
+            if complete:
+                self._bar.update(1000 - self._done)
+            self._bar.close()
+
+
+def _duration(seconds: float) -> str:
+    """A wall time for a person: s, min, h or days."""
+    if seconds < 120.0:
+        return f"{seconds:.3g} s"
+    if seconds < 7200.0:
+        return f"{seconds / 60.0:.3g} min"
+    if seconds < 172800.0:
+        return f"{seconds / 3600.0:.3g} h"
+    return f"{seconds / 86400.0:.3g} days"
+
+
+def _check_out(out: Path) -> None:
+    """Refuse a result path that cannot be created: a directory, or under a file."""
+    if out.is_dir():
+        raise UsageError(f"--out {out} is a directory; give a file name, e.g. {out / 'result.h5'}")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"--out {out}: {parent} is a file, not a directory")
+            return
+
+
+def check_size(scene: Any, max_hours: float) -> None:
+    """Refuse a run that would not fit: estimated memory (MB) above this machine's available
+    memory, or expected wall time above ``max_hours`` (h). Raises
+    :class:`tsunami2d.core.errors.SceneTooLarge` stating the estimate and the fix."""
+    from tsunami2d import estimate
+    from tsunami2d.core.errors import SceneTooLarge
+    from tsunami2d.run.cost import COARSER, available_memory_mb, gigabytes
+
+    e = estimate(scene)  # refuses, without making the discs, a scene far too big for memory
+    have = available_memory_mb()
+    over = []
+    if e.memory_mb > have:
+        over.append(
+            f"~{gigabytes(e.memory_mb)} of memory, more than the {gigabytes(have)} available "
+            "on this machine"
+        )
+    if e.expected_wall_time > 3600.0 * max_hours:
+        over.append(
+            f"~{_duration(e.expected_wall_time)} of wall time, more than --max-hours {max_hours:g}"
+        )
+    if over:
+        raise SceneTooLarge(
+            f"run refused: {e.n_discs:,} discs, estimated at " + " and ".join(over) + f"; "
+            f"{COARSER}; `tsunami2d estimate` gives the cost; --force runs it anyway"
+        )
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
     from tsunami2d import load_scene, simulate
     from tsunami2d.core.errors import NumericalInstability
 
-    scene = load_scene(args.scene)
     out = Path(args.out) if args.out else Path("results") / (Path(args.scene).stem + ".h5")
+    _check_out(out)  # before the scene: a typo in --out should not wait for a model
+    scene = load_scene(args.scene)
+    if not args.force:
+        check_size(scene, args.max_hours)
     out.parent.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(
-        total=1000,
-        unit="‰",
-        disable=args.quiet,
-        dynamic_ncols=True,
-        bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}",
-    )
-    t_start = time.perf_counter()
-    last = [0, t_start, 0]
-
-    def progress(p: Any) -> None:
-        now = time.perf_counter()
-        done = int(1000 * p.fraction)
-        bar.update(max(0, done - last[0]))
-        last[0] = done
-        rate = (p.steps - last[2]) / max(now - last[1], 1e-9) if p.steps >= last[2] else 0.0
-        last[1], last[2] = now, p.steps
-        bar.set_description(f"{p.phase:8s} t = {p.time:7.2f} / {p.end_time:g} s", refresh=False)
-        bar.set_postfix_str(f"{rate:,.0f} steps/s", refresh=True)
-
+    view = None if args.quiet else ProgressView()
     try:
-        summary = simulate(scene, out, progress=progress, threads=args.threads)
+        summary = simulate(scene, out, progress=view, threads=args.threads)
     except NumericalInstability as exc:
-        bar.close()
+        if view is not None:
+            view.close()
         print(f"numerical instability: {exc}", file=sys.stderr)
         print(json.dumps(exc.report, indent=1, default=str), file=sys.stderr)
         print(f"partial results: {out} (status incomplete)", file=sys.stderr)
         return 3
-    bar.update(1000 - last[0])
-    bar.close()
+    if view is not None:
+        view.close(complete=True)
     print(f"\n{scene.name}: results in {out}")
     print("\n".join(_summary_lines(summary, scene.units)))
     return 0
@@ -174,7 +326,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from tsunami2d import open_result
     from tsunami2d.analysis.plot import plot_result
 
-    result = open_result(args.result)
+    try:
+        result = open_result(args.result)
+    except ValueError as exc:  # not a result file, or not readable yet: the user's to fix
+        raise UsageError(str(exc)) from None
     out = Path(args.out) if args.out else Path(args.result).with_suffix("")
     for p in plot_result(result, out, n_snapshots=args.snapshots):
         print(p)
@@ -196,12 +351,30 @@ def _add_plugins(sub: Any) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tsunami2d`` command."""
-    ap = argparse.ArgumentParser(prog="tsunami2d", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = argparse.ArgumentParser(
+        prog="tsunami2d",
+        description=DESCRIPTION,
+        epilog=EPILOG_EXAMPLES,
+        # The epilog's columns are laid out by hand; argparse would refill them as a paragraph.
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    # Titled, argparse lists every command (the plugins' too) with its help under "commands:".
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
     p = sub.add_parser("run", help="run a scene and write an HDF5 result")
     p.add_argument("scene")
     p.add_argument("--out", help="result file (default results/<scene>.h5)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument(
+        "--max-hours",
+        type=_positive_float,
+        default=24.0,
+        help="refuse a run whose estimated wall time is longer, h (default 24)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="run even if the estimate exceeds the available memory or --max-hours",
+    )
     p.add_argument(
         "--threads",
         type=int,
@@ -224,21 +397,61 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("plot", help="write PNG figures of a result")
     p.add_argument("result")
     p.add_argument("--out", help="directory (default: next to the result)")
-    p.add_argument("--snapshots", type=int, default=8)
+    p.add_argument(
+        "--snapshots",
+        type=_positive_int,
+        default=8,
+        help="number of snapshot figures of the zones, evenly spaced in time (default 8)",
+    )
     p.set_defaults(func=_cmd_plot)
     _add_plugins(sub)
     args = ap.parse_args(argv)
+    from tsunami2d.core.errors import SceneFileError, SceneTooLarge
+
     try:
         return int(args.func(args))
     except ValidationError as exc:
-        print(_fmt_errors(exc), file=sys.stderr)
+        print(_fmt_errors(exc, getattr(args, "scene", None)), file=sys.stderr)
+        return 2
+    except (SceneFileError, SceneTooLarge, UsageError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     except FileNotFoundError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        where = f"{exc.filename}: {exc.strerror}" if exc.filename is not None else str(exc)
+        print(f"error: {where}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:
+        # A path that cannot be read or written (a directory given as a scene, no permission):
+        # the user's to fix, so one line, not a traceback. Other OSErrors are bugs: re-raised.
+        if exc.filename is None:
+            raise
+        print(f"error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 2
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (argparse reports anything else as a usage error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, not {text}")
+    return value
 
 
 if __name__ == "__main__":

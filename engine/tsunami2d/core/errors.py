@@ -7,6 +7,16 @@ class Tsunami2DError(Exception):
     """Base of the engine's own errors."""
 
 
+class SceneFileError(Tsunami2DError, ValueError):
+    """A scene file that cannot be read as JSON; the message names the file, line and column.
+    (A ValueError, as json.JSONDecodeError was, for callers that caught that.)"""
+
+
+class SceneTooLarge(Tsunami2DError):
+    """A scene too big for this machine (memory) or for the stated time limit; the message
+    gives the estimate and the fix."""
+
+
 class NumericalInstability(Tsunami2DError):
     """The run went numerically wrong and was stopped before writing garbage.
 

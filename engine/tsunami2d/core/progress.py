@@ -9,7 +9,9 @@ from dataclasses import dataclass
 class Progress:
     """What a progress callback receives."""
 
-    phase: str  # "fill" (a fluid fill settling), "turn-on" or "dynamic"
+    # "compile" (kernels compiling or loading from the cache; time, end_time, steps 0), "fill"
+    # (a fluid fill settling), "turn-on" or "dynamic"
+    phase: str
     time: float  # simulated time of the phase, s
     end_time: float  # s
     steps: int

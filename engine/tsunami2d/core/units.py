@@ -28,6 +28,7 @@ US_TO_SI: dict[str, float] = {
     "stress": POUND_FORCE / FOOT**2,  # psf -> Pa
     "unit_weight": POUND_FORCE / FOOT**3,  # pcf -> N/m^3
     "density": SLUG / FOOT**3,  # slug/ft^3 -> kg/m^3
+    "mass": SLUG,  # slug -> kg (a disc's, per its thickness)
     "force_per_width": POUND_FORCE / FOOT,  # lbf/ft -> N/m
     "moment_per_width": POUND_FORCE,  # lbf ft/ft -> N m/m
     "impulse_per_width": POUND_FORCE / FOOT,  # lbf s/ft -> N s/m
@@ -47,6 +48,7 @@ SYMBOLS: dict[str, tuple[str, str]] = {
     "stress": ("Pa", "psf"),
     "unit_weight": ("N/m^3", "pcf"),
     "density": ("kg/m^3", "slug/ft^3"),
+    "mass": ("kg", "slug"),
     "force_per_width": ("N/m", "lbf/ft"),
     "moment_per_width": ("N m/m", "lbf ft/ft"),
     "impulse_per_width": ("N s/m", "lbf s/ft"),

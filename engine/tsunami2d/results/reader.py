@@ -3,17 +3,19 @@ with the measures taken from them (peaks, impulses)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 import pathlib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar, Self, cast
 
 import h5py
 import numpy as np
 
+from tsunami2d.core.units import factor, symbol
 from tsunami2d.results.format import _RUNNING, ROLE_NAMES, STATUSES, partial_path
 
 
@@ -75,21 +77,71 @@ def _window_integral(
     return _trapezoid(y, t)
 
 
+class _InUnits:
+    """A record of results that can be converted to its scene's unit system.
+
+    Records come out of :func:`open_result` in SI (``unit_system == "SI"``) and know the
+    system their scene was written in (``scene_units``, the file's ``/parameters@units``);
+    :meth:`in_units` gives a copy in either system. Times stay in s, angles in degrees, unit
+    vectors and steps as they are; ``_DIMS`` names the dimension (tsunami2d.core.units) of
+    every field that changes.
+    """
+
+    _DIMS: ClassVar[dict[str, str]] = {}
+    unit_system: str
+    scene_units: str
+
+    def in_units(self, system: str | None = None) -> Self:
+        """A copy with every dimensioned field in ``system``: "SI" (m, N/m, J...) or "US" (ft,
+        lbf/ft, ft lbf...); default the scene's own. Returns ``self`` when already there."""
+        target = self.scene_units if system is None else system
+        if target not in ("SI", "US"):
+            raise ValueError(f"unit system must be 'SI' or 'US', not {target!r}")
+        if target == self.unit_system:
+            return self
+        changes: dict[str, Any] = {"unit_system": target}
+        for name, dim in self._DIMS.items():
+            value = getattr(self, name)
+            if isinstance(value, _InUnits):
+                changes[name] = value.in_units(target)
+            elif value is not None:
+                f = factor(dim, self.unit_system) / factor(dim, target)  # type: ignore[arg-type]
+                changes[name] = value * f
+        return cast(Self, dataclasses.replace(cast(Any, self), **changes))
+
+    def unit_of(self, name: str) -> str:
+        """Symbol of the unit field ``name`` is in now ("ft", "lbf/ft", "s"...)."""
+        dim = self._DIMS.get(name, "time" if "time" in name else "ratio")
+        return symbol(dim, self.unit_system)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True, eq=False)
-class Runup:
+class Runup(_InUnits):
     """Run-up on one shore. ``time`` (s); ``elevation`` (m) of the run-up tip above the still-water
     level; ``inundation`` (m), horizontal distance of the tip beyond the initial shoreline;
-    ``still_water_level`` (m, y of the still water surface); ``shoreline_x`` (m)."""
+    ``still_water_level`` (m, y of the still water surface); ``shoreline_x`` (m). Lengths are
+    in ft in the copy ``in_units("US")`` gives (``unit_system`` says which)."""
 
+    _DIMS: ClassVar[dict[str, str]] = {
+        "elevation": "length",
+        "inundation": "length",
+        "still_water_level": "length",
+        "shoreline_x": "length",
+    }
     time: np.ndarray
     elevation: np.ndarray
     inundation: np.ndarray
     still_water_level: float
     shoreline_x: float
+    # The system of the numbers above ("SI" or "US"), and the one the scene was written in:
+    # keyword-only, so that records built positionally (the recorders') are unchanged.
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
     @property
     def max_elevation(self) -> float:
-        """Largest run-up elevation (m); NaN if nothing was recorded."""
+        """Largest run-up elevation (m, or ft in unit_system "US"); NaN if nothing was
+        recorded."""
         return _peak(self.time, self.elevation, absolute=False)[0]
 
     @property
@@ -109,26 +161,36 @@ class Runup:
 
 
 @dataclass(frozen=True, eq=False)
-class Gauges:
+class Gauges(_InUnits):
     """Free-surface gauges: ``time`` (nt,) s, ``x`` (ng,) m, ``elevation`` (nt, ng) m of the free
-    surface above still water (NaN where the gauge is dry)."""
+    surface above still water (NaN where the gauge is dry); ft after ``in_units("US")``."""
 
+    _DIMS: ClassVar[dict[str, str]] = {"x": "length", "elevation": "length"}
     time: np.ndarray
     x: np.ndarray
     elevation: np.ndarray
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
 
 @dataclass(frozen=True, eq=False)
-class WallPeaks:
+class WallPeaks(_InUnits):
     """The largest loads at any step of each sample interval, per unit width: row k is the
     interval ending at the wall's k-th sample (row 0, the first sample's instant).
 
     ``normal`` (nt,) N/m, the largest push into the face, at ``time_normal`` (nt,) s, and
     ``moment_at_normal`` (nt,) N·m/m, the moment at that step; ``horizontal`` (nt,) N/m, the
     F_x of largest magnitude (signed), at ``time_horizontal``; ``moment`` (nt,) N·m/m, the moment
-    of largest magnitude (signed), at ``time_moment``.
+    of largest magnitude (signed), at ``time_moment``. After ``in_units("US")``: lbf/ft and
+    lbf·ft/ft.
     """
 
+    _DIMS: ClassVar[dict[str, str]] = {
+        "normal": "force_per_width",
+        "moment_at_normal": "moment_per_width",
+        "horizontal": "force_per_width",
+        "moment": "moment_per_width",
+    }
     time_normal: np.ndarray
     normal: np.ndarray
     moment_at_normal: np.ndarray
@@ -136,10 +198,12 @@ class WallPeaks:
     horizontal: np.ndarray
     time_moment: np.ndarray
     moment: np.ndarray
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
 
 @dataclass(frozen=True, eq=False)
-class WallForces:
+class WallForces(_InUnits):
     """Fluid/rock load on one element (wall), per unit width.
 
     ``time`` (nt,) s; ``force`` (nt, 2) N/m, x and y resultant; ``force_nt`` (nt, 2) N/m, normal
@@ -153,8 +217,20 @@ class WallForces:
     sample interval (t_(k-1), t_k], and row 0 the instant t_0: their integral is the impulse the
     integrator applied, and the step-resolution peaks are in ``peaks``. Files without it hold
     the load at the sample instants only.
+
+    After ``in_units("US")`` forces are in lbf/ft, moments lbf·ft/ft, positions and bin edges
+    ft, and impulses (computed from them) lbf·s/ft.
     """
 
+    _DIMS: ClassVar[dict[str, str]] = {
+        "force": "force_per_width",
+        "force_nt": "force_per_width",
+        "moment": "moment_per_width",
+        "moment_point": "length",
+        "pressure": "force_per_width",
+        "pressure_bin_edges": "length",
+        "peaks": "force_per_width",  # a record: converted field by field
+    }
     time: np.ndarray
     force: np.ndarray
     force_nt: np.ndarray
@@ -165,6 +241,8 @@ class WallForces:
     pressure_bin_edges: np.ndarray | None = None
     averaged: bool = False
     peaks: WallPeaks | None = None
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
     @property
     def peak_normal(self) -> tuple[float, float]:
@@ -239,20 +317,26 @@ class WallForces:
 
 
 @dataclass(frozen=True, eq=False)
-class Energy:
-    """Energy budget in J, all arrays (nt,) against ``time`` (s).
+class Energy(_InUnits):
+    """Energy budget in J (ft·lbf after ``in_units("US")``), all arrays (nt,) against ``time``
+    (s), for the scene's thickness.
 
     ``kinetic``, ``potential`` (gravity, datum as chosen by the engine), ``elastic`` (stored in
     contacts), ``dissipated`` (cumulative, damping and friction), ``input`` (cumulative work
     done on the system by prescribed motions/loads).
     """
 
+    _DIMS: ClassVar[dict[str, str]] = {
+        k: "energy" for k in ("kinetic", "potential", "elastic", "dissipated", "input")
+    }
     time: np.ndarray
     kinetic: np.ndarray
     potential: np.ndarray
     elastic: np.ndarray
     dissipated: np.ndarray
     input: np.ndarray
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
     @property
     def total(self) -> np.ndarray:
@@ -267,16 +351,23 @@ class Energy:
 
 
 @dataclass(frozen=True, eq=False)
-class Frames:
+class Frames(_InUnits):
     """Snapshots: ``time`` (nf,) s, ``step`` (nf,), disc ``position`` (nf, n_discs, 2) m,
     ``velocity`` (nf, n_discs, 2) m/s or None, ``element_corners`` (nf, n_elements, 4, 2) m
-    or None."""
+    or None; ft and ft/s after ``in_units("US")``."""
 
+    _DIMS: ClassVar[dict[str, str]] = {
+        "position": "length",
+        "velocity": "velocity",
+        "element_corners": "length",
+    }
     time: np.ndarray
     step: np.ndarray
     position: np.ndarray
     velocity: np.ndarray | None
     element_corners: np.ndarray | None
+    unit_system: str = dataclasses.field(default="SI", kw_only=True)
+    scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
     def __len__(self) -> int:
         return len(self.time)
@@ -294,8 +385,14 @@ class Result:
 
     ``status`` is ``"complete"``, ``"incomplete"`` or ``"cancelled"`` (``diagnosis`` says why
     when not complete). ``units`` is the unit system the scene was written in (``scene`` keeps
-    the scene's own units; all arrays are SI). Groups that were not recorded are ``None`` or
-    empty. ``disc_role`` indexes ``role_names``; ``disc_body`` indexes ``body_names``.
+    the scene's own units; all arrays are SI, as is ``summary``). Groups that were not recorded
+    are ``None`` or empty. ``disc_role`` indexes ``role_names``; ``disc_body`` indexes
+    ``body_names``. ``disc_radius`` m, ``disc_mass`` kg (per the scene's thickness).
+
+    Every record (``runup[name]``, ``gauges``, ``walls[name]``, ``energy``, ``frames``) knows
+    ``units`` as its ``scene_units``: ``result.runup["shore"].in_units("US")`` (or
+    ``.in_units()``, the scene's system) is a copy in ft; ``result.in_units("US")`` converts
+    them all (``unit_system`` says which system a record's numbers are in).
     """
 
     path: pathlib.Path
@@ -321,6 +418,33 @@ class Result:
     role_names: tuple[str, ...]
     body_names: list[str]
     element_names: list[str]
+    unit_system: str = "SI"  # of the arrays and records (``summary`` stays SI)
+
+    def in_units(self, system: str | None = None) -> Result:
+        """A copy with every record and disc array in ``system`` ("SI" or "US"; default the
+        scene's own, ``units``): lengths in ft, loads in lbf/ft, energies in ft·lbf, masses
+        in slug for "US". ``summary`` and ``scene`` are left as they are (SI; scene units)."""
+        target = self.units if system is None else system
+        if target not in ("SI", "US"):
+            raise ValueError(f"unit system must be 'SI' or 'US', not {target!r}")
+        if target == self.unit_system:
+            return self
+
+        def scaled(value: np.ndarray | None, dim: str) -> np.ndarray | None:
+            f = factor(dim, self.unit_system) / factor(dim, target)  # type: ignore[arg-type]
+            return None if value is None else value * f
+
+        return dataclasses.replace(
+            self,
+            unit_system=target,
+            runup={k: v.in_units(target) for k, v in self.runup.items()},
+            gauges=None if self.gauges is None else self.gauges.in_units(target),
+            walls={k: v.in_units(target) for k, v in self.walls.items()},
+            energy=None if self.energy is None else self.energy.in_units(target),
+            frames=None if self.frames is None else self.frames.in_units(target),
+            disc_radius=scaled(self.disc_radius, "length"),
+            disc_mass=scaled(self.disc_mass, "mass"),
+        )
 
     @property
     def complete(self) -> bool:
@@ -551,7 +675,7 @@ def _read_energy(f: h5py.File) -> Energy | None:
     terms = {k: (s[k].value.reshape(len(t)) if k in s else _nan_like(len(t))) for k in s}
     for k in _ENERGY_TERMS:
         terms.setdefault(k, _nan_like(len(t)))
-    return Energy(time=t, **terms)
+    return Energy(t, *(terms[k] for k in _ENERGY_TERMS))
 
 
 def _read_frames(f: h5py.File) -> Frames | None:
@@ -665,6 +789,12 @@ def open_result(path: str | os.PathLike[str], *, load_frames: bool = True) -> Re
             raw = discs.attrs["role_names"]
             role_names = tuple(_text(v) for v in np.atleast_1d(raw))
 
+        def tagged(record: Any) -> Any:
+            # A shallow copy (no array is copied) that knows its scene's unit system.
+            return None if record is None else dataclasses.replace(record, scene_units=units)
+
+        gauges, energy = _read_gauges(f), _read_energy(f)
+        frames = _read_frames(f) if load_frames else None
         return Result(
             path=p,
             status=status,
@@ -677,11 +807,11 @@ def open_result(path: str | os.PathLike[str], *, load_frames: bool = True) -> Re
             plan=_read_json(params, "plan"),
             metadata=_read_json(params, "metadata"),
             summary=summary if isinstance(summary, dict) else {"value": summary},
-            runup=_read_runup(f),
-            gauges=_read_gauges(f),
-            walls=_read_walls(f),
-            energy=_read_energy(f),
-            frames=_read_frames(f) if load_frames else None,
+            runup={k: tagged(v) for k, v in _read_runup(f).items()},
+            gauges=tagged(gauges),
+            walls={k: tagged(v) for k, v in _read_walls(f).items()},
+            energy=tagged(energy),
+            frames=tagged(frames),
             disc_radius=_static(discs, "radius"),
             disc_mass=_static(discs, "mass"),
             disc_role=_static(discs, "role"),

@@ -40,6 +40,10 @@ TURN_ON_FALL_TIMES_POLYDISPERSE = 9.0
 #: lists, histories, buffers), measured with benchmarks/accuracy_cost.py.
 BASE_MEMORY_MB = 200.0
 MEMORY_PER_DISC_KB = 1.0
+#: Peak memory of :func:`estimate` itself per disc (the fills and the model's arrays, no
+#: lists): 1.32 GB peak for the 9.8 million discs of the seed case at a 0.05 ft radius,
+#: 117 bytes per disc above the interpreter; with a margin.
+ESTIMATE_BYTES_PER_DISC = 160.0
 
 
 @dataclass
@@ -131,15 +135,91 @@ def sound_speed(model: Any) -> float:
     return 2.0 * float(model.r[i]) * math.sqrt(k / float(model.mass[i]))
 
 
+def available_memory_mb() -> float:
+    """Memory this machine can give a new process without swapping, MB: MemAvailable of
+    /proc/meminfo (Linux), else the free physical pages (os.sysconf), else infinity."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) / 1024.0  # the file counts kB
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2.0**20
+    except (AttributeError, ValueError, OSError):
+        return math.inf
+
+
+def rough_disc_count(si: Any) -> int:
+    """Number of discs an SI scene will have, from its fills' areas and radii, without making
+    them (an upper estimate within some 10-20 %: sites of the hex lattice, or the area over
+    the mean disc area of a loose fill topped up to 0.9 of the area)."""
+    from tsunami2d.core.geometry import polygon_area
+
+    n = 0.0
+    for b in si.bodies:
+        if b.discs is not None:
+            n += len(b.discs)
+            continue
+        f = b.fill
+        if f is None or f.radius is None:
+            continue
+        area = abs(polygon_area(f.polygon))
+        r = f.radius
+        if f.packing == "square":
+            n += area / (4.0 * r * r)
+        elif f.packing in ("hex", "polydisperse"):
+            n += area / (2.0 * math.sqrt(3.0) * r * r)
+        else:  # fluid, random: radii uniform in [r (1 - p), r]
+            p = f.polydispersity or 0.4
+            mean_r2 = r * r * (1.0 - p + p * p / 3.0)
+            n += 0.9 * area / (math.pi * mean_r2)
+    return int(math.ceil(n))
+
+
+def _check_buildable(si: Any) -> None:
+    """Refuse, before any allocation, a scene whose discs would not even fit in memory for an
+    estimate (a radius typed in the wrong unit): raise SceneTooLarge with the figures."""
+    from tsunami2d.core.errors import SceneTooLarge
+
+    n = rough_disc_count(si)
+    need = BASE_MEMORY_MB + ESTIMATE_BYTES_PER_DISC * n / 2.0**20
+    have = available_memory_mb()
+    if need > have:
+        run_mb = BASE_MEMORY_MB + MEMORY_PER_DISC_KB * n / 1024.0
+        raise SceneTooLarge(
+            f"the scene has about {n:.3g} discs: a run would need ~{gigabytes(run_mb)} of "
+            f"memory and even its estimate ~{gigabytes(need)}, more than the "
+            f"{gigabytes(have)} available on this machine; {COARSER}"
+        )
+
+
+#: The fix for a scene too big to run, as the size guards say it.
+COARSER = (
+    "use a coarser fill radius, or leave the water fill's radius out and set run.accuracy to "
+    '"draft" (the preset picks it; docs/accuracy.md)'
+)
+
+
+def gigabytes(mb: float) -> str:
+    """A memory size given in MB, for a person: "9.56 GB", "23,400 GB"."""
+    gb = mb / 1024.0
+    return f"{gb:,.0f} GB" if gb >= 100.0 else f"{gb:.3g} GB"
+
+
 def estimate(scene: Any) -> Estimate:
     """Zones, time step, steps, memory and wall time of a scene (Scene, dict or JSON text),
-    without running it; and the errors its accuracy preset gave on the reference cases."""
+    without running it; and the errors its accuracy preset gave on the reference cases.
+    Raises :class:`tsunami2d.core.errors.SceneTooLarge`, before making any disc, when the
+    discs themselves would not fit in this machine's available memory."""
     from tsunami2d.scene import parse_scene, to_si
     from tsunami2d.scene.presets import PRESETS, fill_depth
     from tsunami2d.setup.model import build_model
     from tsunami2d.setup.timestep import time_step
 
     si = to_si(parse_scene(scene))
+    _check_buildable(si)
     model = build_model(si, settle_fills=False)  # a fluid fill settles in the run, not here
     dt, dtc = time_step(si, model)
     dyn = int(math.ceil(si.run.duration / dt - 1e-9))

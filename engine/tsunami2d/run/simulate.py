@@ -97,6 +97,10 @@ def simulate(
     user_scene = parse_scene(scene)  # type: ignore[arg-type]
     si = to_si(user_scene)
     plan = make_plan(si)
+    if progress is not None and any(b.fill is not None and b.fill.packing == "fluid"
+                                    for b in si.bodies):  # fmt: skip
+        # A fluid fill settles with the compiled kernels: on the first run they compile first.
+        progress(Progress("compile", 0.0, 0.0, 0, time.perf_counter() - wall0, 0.0))
     model = build_model(si, progress=progress, wall0=wall0)
     dt, dtc = time_step(si, model)
     governor = ThreadGovernor(model.n_discs, threads)
@@ -125,6 +129,10 @@ def _analyse(
     # cost out of the step rate, and shows it; first, as the stepper's setup below builds its
     # neighbour lists with compiled kernels too.
     c0 = time.perf_counter()
+    if progress is not None:
+        # The first run compiles here for 10-30 s (numba caches the kernels on disk after): a
+        # report of its own, so a display can say so rather than sit at 0 %.
+        progress(Progress("compile", 0.0, 0.0, 0, c0 - wall0, 0.0))
     warm_up(plan)
     t_compile = time.perf_counter() - c0
     s = Stepper(model, plan, dt, skin=rc.skin_factor * float(model.r.max()))

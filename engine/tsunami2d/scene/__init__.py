@@ -15,6 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from tsunami2d.core.errors import SceneFileError
 from tsunami2d.core.units import Dim, factor, scale_numbers
 from tsunami2d.scene.schema import ROLE_CODES, DiscBody, Element, Material, Scene, check_history
 from tsunami2d.scene.validate import check_scene
@@ -42,21 +43,85 @@ def parse_scene(
     ``pydantic.ValidationError`` naming each bad field. Motion tables given as ``csv`` are read
     (relative to ``base_dir``, default the working directory) and stored inline, so the scene
     is self-contained; ``allow_files=False`` refuses them (for scenes from the network)."""
-    if isinstance(data, Scene):
-        scene = data
-    elif isinstance(data, str):
-        scene = Scene.model_validate_json(data)
-    else:
-        scene = Scene.model_validate(data)
+    try:
+        if isinstance(data, Scene):
+            scene = data
+        elif isinstance(data, str):
+            scene = Scene.model_validate_json(data)
+        else:
+            scene = Scene.model_validate(data)
+    except ValidationError as exc:
+        raise _reworded(exc) from None
     _load_tables(scene, base_dir, allow_files)
     return check_scene(scene)
 
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read and validate a scene JSON file (in the units it states); CSV tables it names are
-    found relative to the file."""
+    found relative to the file. A file that is not JSON (empty, YAML, a trailing comma) raises
+    :class:`tsunami2d.core.errors.SceneFileError` naming the file, line and column; a missing
+    one, ``FileNotFoundError``."""
     with open(path, encoding="utf-8") as fh:
-        return parse_scene(json.load(fh), base_dir=os.path.dirname(os.path.abspath(path)))
+        try:
+            text = fh.read()
+        except UnicodeDecodeError:
+            raise SceneFileError(f"{os.fspath(path)}: not a text file (UTF-8 JSON)") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SceneFileError(_json_problem(os.fspath(path), text, exc)) from None
+    return parse_scene(data, base_dir=os.path.dirname(os.path.abspath(path)))
+
+
+def _json_problem(path: str, text: str, exc: json.JSONDecodeError) -> str:
+    """One line: the file, line and column of a JSON syntax error, and the likely cause."""
+    if not text.strip():
+        return f"{path}: the file is empty; a scene is a JSON object (see examples/)"
+    msg = f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}"
+    before = text[: exc.pos].rstrip()
+    if not text.lstrip().startswith(("{", "[")):
+        # YAML and other formats fail at their first character: say what is expected.
+        return f"{msg} (a scene is a JSON object; YAML and other formats are not read)"
+    if before.endswith(",") and text[exc.pos : exc.pos + 1] in ("}", "]"):
+        return f"{msg} (a trailing comma before it: JSON allows none)"
+    return msg
+
+
+def _is_union_tag(part: str | int) -> bool:
+    # pydantic locates an error inside `Literal["auto"] | float` under a member tag such as
+    # "constrained-float" or "literal['auto']": never a field name (those are identifiers).
+    return isinstance(part, str) and (not part.isidentifier() or part in ("float", "int"))
+
+
+def _reworded(exc: ValidationError) -> ValidationError:
+    """``exc`` with pydantic's "Input should be a finite number" (the schema's allow_inf_nan
+    rule) said as "must be a finite number (got nan)" at the field's own location, and the
+    other members' complaints of a union the number was meant for dropped; ``exc`` itself when
+    it has no such error."""
+    errors = exc.errors()
+    if not any(e["type"] == "finite_number" for e in errors):
+        return exc
+    unions = {
+        tuple(e["loc"][:-1])
+        for e in errors
+        if e["type"] == "finite_number" and e["loc"] and _is_union_tag(e["loc"][-1])
+    }
+    out: list[InitErrorDetails] = []
+    for e in errors:
+        loc = tuple(e["loc"])
+        if loc and _is_union_tag(loc[-1]) and loc[:-1] in unions:
+            if e["type"] != "finite_number":
+                continue
+            loc = loc[:-1]
+        if e["type"] == "finite_number":
+            err = PydanticCustomError(
+                "finite_number", "must be a finite number (got {value})", {"value": e["input"]}
+            )
+        else:
+            # Kept as they were: same type, message, location and input.
+            err = PydanticCustomError(e["type"], e["msg"].replace("{", "{{").replace("}", "}}"))
+        out.append(InitErrorDetails(type=err, loc=loc, input=e["input"]))
+    return ValidationError.from_exception_data(exc.title, out)
 
 
 def _load_tables(scene: Scene, base_dir: Any, allow_files: bool) -> None:

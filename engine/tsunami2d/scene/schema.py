@@ -26,8 +26,13 @@ Ratio = Annotated[float, Field(ge=0)]
 
 
 class _Model(BaseModel):
-    # A typo in a hand-written scene must be an error, not a silently ignored key.
-    model_config = ConfigDict(extra="forbid", frozen=False)
+    # A typo in a hand-written scene must be an error, not a silently ignored key. Every number
+    # must be finite (one rule for every float field, nested lists and tuples included, and for
+    # every subclass: pydantic merges a subclass's model_config into this one): Python's json
+    # reads NaN, Infinity and overflowing literals such as 1e400 (as inf), which no constraint
+    # like gt=0 refuses reliably (NaN fails every comparison) and which would surface deep in
+    # the engine as a traceback. parse_scene words the error "must be a finite number".
+    model_config = ConfigDict(extra="forbid", frozen=False, allow_inf_nan=False)
 
 
 class Material(_Model):

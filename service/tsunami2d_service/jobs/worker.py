@@ -115,6 +115,8 @@ class _Monitor:
         eta = (1.0 - p.fraction) / rate if rate > 0 else math.inf
         eta_text = _duration(eta) if math.isfinite(eta) else "being estimated"
         prefix = f"attempt {self.task.attempt}: " if self.task.attempt > 1 else ""
+        if p.phase == "compile":
+            return f"{prefix}compiling kernels (first run of this engine only, cached after)"
         if p.phase == "fill":
             return (
                 f"{prefix}settling the water fill to its level: t = {p.time:.3g} s of at most "
