@@ -21,6 +21,11 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba  # noqa: E402  (after the environment it reads)
 
+from tsunami2d.core.threads import pin_threading_layer  # noqa: E402
+
+# Before set_num_threads below, which starts numba's thread pool: the layer is chosen then,
+# and numba would take TBB where it is installed (the engine pins OpenMP on its import).
+pin_threading_layer()
 numba.set_num_threads(
     max(1, min(numba.config.NUMBA_NUM_THREADS, int(os.environ.get("TSUNAMI2D_TEST_THREADS", "1"))))
 )

@@ -147,3 +147,14 @@ def test_a_busy_machine_takes_threads_away(monkeypatch: pytest.MonkeyPatch) -> N
         g.close()
     finally:
         numba.set_num_threads(before)
+
+
+def test_this_test_session_runs_on_the_pinned_layer() -> None:
+    """conftest starts numba's pool (set_num_threads) before any test imports the engine: it
+    must pin the layer first, or the whole suite runs on TBB where it is installed."""
+    import tsunami2d
+
+    tsunami2d.simulate(BOX)
+    assert numba.threading_layer() == numba.config.THREADING_LAYER
+    if os.environ.get("NUMBA_THREADING_LAYER", "omp") == "omp" and _threads._omp_loads():
+        assert numba.threading_layer() == "omp"

@@ -153,7 +153,16 @@ class ThreadGovernor:
 
     def describe(self) -> str:
         """One line for the plan and the run summary."""
-        return f"{self.threads} thread(s), {threading_layer()} layer ({self.reason})"
+        layer = threading_layer()
+        note = ""
+        if layer != numba.config.THREADING_LAYER:  # type: ignore[attr-defined]
+            # numba's pool was started (by other code) before tsunami2d pinned its layer.
+            note = (
+                f"; not the {numba.config.THREADING_LAYER} layer pinned: numba's threads were "  # type: ignore[attr-defined]
+                "started before tsunami2d was imported (import it first, or set "
+                "NUMBA_THREADING_LAYER=omp)"
+            )
+        return f"{self.threads} thread(s), {layer} layer ({self.reason}){note}"
 
     def close(self) -> None:
         """Give the caller back its thread count."""
