@@ -11,11 +11,15 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numba
 
 from tsunami2d.core.threads import pin_threading_layer
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 # Before any kernel module defines a parallel kernel (each imports this module first).
 pin_threading_layer()
@@ -53,3 +57,9 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
         numba.config.CACHE_DIR = str(d)  # type: ignore[attr-defined]  # set at run time
     except OSError:  # no writable home: numba's default (next to the sources) is used
         pass
+
+
+def jit(**options: Any) -> Callable[[F], F]:
+    """``numba.njit(cache=True, **options)``: a kernel compiled without object mode and cached
+    in the directory above."""
+    return numba.njit(cache=True, **options)  # type: ignore[no-any-return]

@@ -1,0 +1,151 @@
+"""Ready-made validation cases and their experimental references (used by tests, benchmarks).
+
+Dam break (Marrone et al. 2011, CMAME 200:1526; the SPHERIC-type set-up of TrixiParticles'
+validation/dam_break_2d): column H high, 2H wide, against the left wall of a tank 5.366 H long,
+c0 = 20 sqrt(g H), alpha = 0.02, delta = 0.1.
+
+Time is tau = t sqrt(g/H). Front data: Martin & Moyce 1952 (Phil. Trans. R. Soc. A 244:312),
+fig. 3, n^2 = 2, as digitised in PySPH pysph/examples/db_exp_data.py (mm_data_1, a = 1.125 in;
+mm_data_2, a = 2.25 in): Z = x/a against T = t sqrt(2g/a), a the column width. With a = 2H
+this is Z = x/(2H) against T = t sqrt(g/H) = tau, the normalisation of Marrone et al. 2011.
+P1 data: Buchner 2002 (PhD thesis, TU Delft), probe on the right wall at y = 0.2 H, digitised
+in the same PySPH file (buchner_exp_data: p/(rho g H) against t sqrt(g/H); PySPH's docstring
+says t sqrt(2g/H), but its impact at tau ~ 2.5 and TrixiParticles' copy of the same data,
+validation/dam_break_2d/exp_pressure_sensor_P1.csv, both read as t sqrt(g/H)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tsunami2d.sph.model import SphModel, SphParams
+from tsunami2d.sph.setup import sound_speed
+
+# Martin & Moyce 1952, n^2 = 2: (T = t sqrt(2g/a), Z = x/a), up to Z = 3 (beyond the wall).
+MARTIN_MOYCE = np.array(
+    [
+        [0.849, 1.245], [1.212, 1.443], [1.602, 1.884], [2.283, 2.689], [2.950, 3.728],
+        [0.832, 1.217], [1.219, 1.474], [1.997, 2.292], [2.547, 2.995],
+    ]
+)  # fmt: skip
+
+# Buchner 2002 P1, (tau, p/(rho g H)): the rise, the peak and the plateau.
+BUCHNER_P1 = np.array(
+    [
+        [2.455, -0.028], [2.494, 0.0168], [2.514, 0.0786], [2.493, 0.1516], [2.512, 0.258],
+        [2.611, 0.359], [2.590, 0.455], [2.599, 0.550], [2.628, 0.601], [2.678, 0.662],
+        [2.738, 0.691], [2.828, 0.662], [2.968, 0.651], [3.109, 0.573], [3.249, 0.544],
+        [3.519, 0.539], [3.649, 0.539], [3.909, 0.550], [4.009, 0.556], [4.189, 0.550],
+        [4.339, 0.556], [4.509, 0.550], [4.669, 0.528], [4.869, 0.522], [5.149, 0.511],
+        [5.319, 0.539],
+    ]
+)  # fmt: skip
+# Experimental impact time at P1: p first above 0.15 rho g H at tau = 2.49 (PySPH digitised
+# Buchner data, interpolated; TrixiParticles' copy gives 2.49 as well).
+BUCHNER_P1_IMPACT_TAU = 2.49
+# Mean of the Buchner plateau, tau in [3.5, 5.0]: 0.54.
+BUCHNER_P1_PLATEAU = 0.54
+
+TANK_LENGTH = 5.366  # in units of H
+P1_HEIGHT = 0.2  # in units of H
+
+
+def dam_break(
+    h_over_dp: int = 20,
+    height: float = 0.6,
+    alpha: float = 0.02,
+    delta: float = 0.1,
+    cfl: float = 0.2,
+    slip: str = "free",
+) -> SphModel:
+    """The Marrone 2011 dam break: column height x 2 height against the left wall of a
+    5.366 height long tank, walls 5 heights high (open top), c0 = 20 sqrt(g H)."""
+    g = 9.81
+    H = height
+    dp = H / h_over_dp
+    c0 = sound_speed(g, H)
+    p = SphParams(dp=dp, c0=c0, alpha=alpha, delta=delta, cfl=cfl, slip=slip)
+    L = p.n_layers * dp
+    X = TANK_LENGTH * H
+    top = 5.0 * H
+    quads = [
+        [(-L, -L), (0.0, -L), (0.0, top), (-L, top)],  # left wall, with the corners
+        [(0.0, -L), (X, -L), (X, 0.0), (0.0, 0.0)],  # bed
+        [(X, -L), (X + L, -L), (X + L, top), (X, top)],  # right wall
+    ]
+    column = [(0.0, 0.0), (2.0 * H, 0.0), (2.0 * H, H), (0.0, H)]
+    return SphModel.from_polygons(p, [column], quads)
+
+
+def hydrostatic_tank(
+    h_over_dp: int = 20, depth: float = 0.5, width: float = 1.0, alpha: float = 0.02
+) -> SphModel:
+    """Water at rest, depth x width, in a tank (quads: 0 left wall, 1 bed, 2 right wall)."""
+    g = 9.81
+    dp = depth / h_over_dp
+    p = SphParams(dp=dp, c0=sound_speed(g, depth), alpha=alpha)
+    L = p.n_layers * dp
+    top = 1.5 * depth
+    quads = [
+        [(-L, -L), (0.0, -L), (0.0, top), (-L, top)],
+        [(0.0, -L), (width, -L), (width, 0.0), (0.0, 0.0)],
+        [(width, -L), (width + L, -L), (width + L, top), (width, top)],
+    ]
+    return SphModel.from_polygons(
+        p, [[(0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth)]], quads
+    )
+
+
+def front_rms(
+    tau: np.ndarray,
+    z: np.ndarray,
+    data: np.ndarray = MARTIN_MOYCE,
+    z_max: float = 0.5 * TANK_LENGTH,
+) -> float:
+    """RMS difference in Z = x/(2H) between a simulated front z(tau) and the data points with
+    Z below z_max (default: up to the wall, Z = 2.683), the simulation interpolated at T."""
+    sel = data[:, 1] < z_max
+    zs = np.interp(data[sel, 0], tau, z)
+    return float(np.sqrt(np.mean((zs - data[sel, 1]) ** 2)))
+
+
+def impact_tau(tau: np.ndarray, p: np.ndarray, threshold: float = 0.15) -> float:
+    """First tau at which p/(rho g H) exceeds threshold (linear interpolation), nan if never."""
+    above = np.nonzero(p > threshold)[0]
+    if above.size == 0:
+        return math.nan
+    k = int(above[0])
+    if k == 0:
+        return float(tau[0])
+    return float(tau[k - 1] + (threshold - p[k - 1]) * (tau[k] - tau[k - 1]) / (p[k] - p[k - 1]))
+
+
+def run_dam_break(
+    model: SphModel, tau_end: float = 7.0, dtau: float = 0.02, height: float = 0.6
+) -> dict[str, np.ndarray]:
+    """Run the dam break to tau_end, sampling every dtau: tau, front Z = x/(2H), P1 pressure
+    p/(rho g H), energy balance, kinetic energy, deepest penetration [m] at each sample."""
+    H = height
+    g = 9.81
+    ts = math.sqrt(H / g)
+    out: dict[str, list[float]] = {k: [] for k in ("tau", "z", "p1", "balance", "ke", "pen")}
+
+    def sample() -> None:
+        e = model.energies()
+        out["tau"].append(model.t / ts)
+        out["z"].append(model.front() / (2.0 * H))
+        out["p1"].append(
+            model.probe_pressure(TANK_LENGTH * H, P1_HEIGHT * H) / (model.params.rho0 * g * H)
+        )
+        out["balance"].append(e.balance)
+        out["ke"].append(e.kinetic)
+        out["pen"].append(model.max_penetration()[0])
+
+    sample()
+    n = int(round(tau_end / dtau))
+    for k in range(1, n + 1):
+        model.advance_to(k * dtau * ts)
+        sample()
+    return {k: np.asarray(v) for k, v in out.items()}

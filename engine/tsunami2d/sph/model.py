@@ -1,0 +1,507 @@
+"""The weakly compressible SPH water model: state, parameters, stepping and diagnostics."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from tsunami2d.sph import cells, forces, integrate, walls
+from tsunami2d.sph.kernel import wendland_w
+from tsunami2d.sph.setup import fill_polygon
+
+Motion = Callable[[float], np.ndarray]
+
+
+class SphWatchdogError(RuntimeError):
+    """The run went wrong: the message says what, where and when."""
+
+
+class SphParams(NamedTuple):
+    """Parameters of a run (SI units).
+
+    dp: particle spacing [m]; h_over_dp: smoothing length h = h_over_dp dp (support 2h);
+    rho0 [kg/m^3]; c0 artificial sound speed [m/s] (setup.sound_speed); alpha: Monaghan
+    artificial viscosity; delta: density diffusion coefficient; gravity (gx, gy) [m/s^2];
+    slip: "free" or "no" (wall condition of the viscous term); cfl: Courant number;
+    skin_over_h: Verlet-list skin / h; fixed_dt: > 0 for a fixed time step [s];
+    euler_every: Euler step period of the Verlet scheme; rho_band: watchdog density band
+    (fraction of rho0); penetration_tol: watchdog tolerance of a fluid particle inside a
+    quad, in units of dp; dt_min_coef: watchdog minimum dt, in units of h/c0;
+    wall_repulsion: beta of the short-range wall repulsion (forces.py), 0 = pure Adami.
+    """
+
+    dp: float
+    c0: float
+    h_over_dp: float = 2.0
+    rho0: float = 1000.0
+    alpha: float = 0.02
+    delta: float = 0.1
+    gravity: tuple[float, float] = (0.0, -9.81)
+    slip: str = "free"
+    cfl: float = 0.2
+    skin_over_h: float = 0.3
+    fixed_dt: float = 0.0
+    euler_every: int = 40
+    rho_band: float = 0.2
+    penetration_tol: float = 0.5
+    dt_min_coef: float = 0.05
+    wall_repulsion: float = 1.0
+
+    @property
+    def h(self) -> float:
+        """Smoothing length [m]."""
+        return self.h_over_dp * self.dp
+
+    @property
+    def n_layers(self) -> int:
+        """Wall thickness in particle layers: ceil(2h/dp) + 1."""
+        return int(math.ceil(2.0 * self.h_over_dp - 1e-9)) + 1
+
+
+class Energies(NamedTuple):
+    """Energy books of the fluid [J/m] (per unit width).
+
+    kinetic, potential (-sum m g.x), internal (compression, sum m c0^2 (ln(rho/rho0) +
+    rho0/rho - 1)), viscous (cumulative work removed by artificial viscosity), diffusion
+    (cumulative energy removed by density diffusion), wall (cumulative energy given to the
+    fluid by all walls), moving_walls (the part of `wall` that is mechanical work of moving
+    walls). balance = kinetic + potential + internal + viscous + diffusion - wall, constant
+    for the semi-discrete equations.
+    """
+
+    kinetic: float
+    potential: float
+    internal: float
+    viscous: float
+    diffusion: float
+    wall: float
+    moving_walls: float
+
+    @property
+    def balance(self) -> float:
+        """Total that the exact time integration conserves [J/m]."""
+        return (
+            self.kinetic
+            + self.potential
+            + self.internal
+            + self.viscous
+            + self.diffusion
+            - self.wall
+        )
+
+
+class SphModel:
+    """Fluid particles, wall particles of convex quads, and their time stepping.
+
+    Build with `SphModel.from_polygons`, or directly from fluid arrays. The fluid arrays are
+    re-ordered by cell at each neighbour-list rebuild; `fluid_id` maps them to the initial
+    order. motion(t) -> (nq, 9) kinematics (walls.KIN_SIZE: cx, cy, theta, vx, vy, omega,
+    ax, ay, alpha) moves the quads rigidly; None means fixed quads.
+    """
+
+    def __init__(
+        self,
+        params: SphParams,
+        x: np.ndarray,
+        y: np.ndarray,
+        rho: np.ndarray,
+        m: np.ndarray,
+        quads: np.ndarray | Sequence[Sequence[Sequence[float]]],
+        motion: Motion | None = None,
+    ) -> None:
+        if params.slip not in ("free", "no"):
+            raise ValueError(f"slip must be 'free' or 'no', not {params.slip!r}")
+        self.params = params
+        p = params
+        self.quads = walls.check_quads(np.asarray(quads, dtype=np.float64))
+        self.nq = self.quads.shape[0]
+        self.motion = motion
+        nf = int(np.asarray(x).shape[0])
+        self.fx = np.array(x, dtype=np.float64)
+        self.fy = np.array(y, dtype=np.float64)
+        self.fvx = np.zeros(nf)
+        self.fvy = np.zeros(nf)
+        self.frho = np.array(rho, dtype=np.float64)
+        self.fvx_m = np.zeros(nf)
+        self.fvy_m = np.zeros(nf)
+        self.frho_m = self.frho.copy()
+        self.fm = np.array(m, dtype=np.float64)
+        self.fluid_id = np.arange(nf, dtype=np.int64)
+        wx, wy, wq, r0x, r0y, n0x, n0y = walls.quad_wall_particles(self.quads, p.dp, p.n_layers)
+        nw = wx.shape[0]
+        self.wx, self.wy, self.wq, self.r0x, self.r0y = wx, wy, wq, r0x, r0y
+        self.n0x, self.n0y = n0x, n0y
+        self.wnx, self.wny = n0x.copy(), n0y.copy()
+        self.wvx = np.zeros(nw)
+        self.wvy = np.zeros(nw)
+        self.wax = np.zeros(nw)
+        self.way = np.zeros(nw)
+        self.wm = np.full(nw, p.rho0 * p.dp * p.dp)
+        self.wp = np.zeros(nw)
+        self.wrho = np.full(nw, p.rho0)
+        self.wvisx = np.zeros(nw)
+        self.wvisy = np.zeros(nw)
+        self.kin = walls.fixed_kinematics(self.quads)
+        self.prm = np.zeros(forces.PRM_SIZE)
+        self.prm[forces.PRM_H] = p.h
+        self.prm[forces.PRM_C0] = p.c0
+        self.prm[forces.PRM_RHO0] = p.rho0
+        self.prm[forces.PRM_ALPHA] = p.alpha
+        self.prm[forces.PRM_DELTA] = p.delta
+        self.prm[forces.PRM_GX] = p.gravity[0]
+        self.prm[forces.PRM_GY] = p.gravity[1]
+        self.prm[forces.PRM_NOSLIP] = 1.0 if p.slip == "no" else 0.0
+        self.prm[forces.PRM_REPULSION] = p.wall_repulsion
+        self.prm[forces.PRM_DP] = p.dp
+        self.skin = p.skin_over_h * p.h
+        self.state = np.zeros(integrate.ST_SIZE)
+        self.books = np.zeros(integrate.BK_SIZE)
+        self.drho = np.zeros(nf)
+        self.ax = np.zeros(nf)
+        self.ay = np.zeros(nf)
+        self.book = np.zeros((nf, 4))
+        self.mumax = np.zeros(nf)
+        self.finv = np.zeros(nf)
+        self.n_rebuilds = 0
+        self.run_seconds = 0.0
+        self.particle_steps = 0
+        if motion is not None:
+            self._set_walls(0.0)
+        self._rebuild()
+
+    @classmethod
+    def from_polygons(
+        cls,
+        params: SphParams,
+        fluid_polygons: Sequence[np.ndarray | Sequence[tuple[float, float]]],
+        quads: np.ndarray | Sequence[Sequence[Sequence[float]]],
+        motion: Motion | None = None,
+    ) -> SphModel:
+        """Model with the fluid filling the given polygons (setup.fill_polygon), at rest."""
+        g = math.hypot(*params.gravity)
+        parts = [
+            fill_polygon(np.asarray(poly), params.dp, params.rho0, params.c0, g)
+            for poly in fluid_polygons
+        ]
+        x, y, rho, m = (np.concatenate([q[i] for q in parts]) for i in range(4))
+        return cls(params, x, y, rho, m, quads, motion)
+
+    # ---------------------------------------------------------------- bookkeeping
+    @property
+    def t(self) -> float:
+        """Simulated time [s]."""
+        return float(self.state[integrate.ST_T])
+
+    @property
+    def n_steps(self) -> int:
+        """Steps taken."""
+        return int(self.state[integrate.ST_STEP])
+
+    @property
+    def dt(self) -> float:
+        """Last time step [s]."""
+        return float(self.state[integrate.ST_DT])
+
+    @property
+    def n_fluid(self) -> int:
+        """Number of fluid particles."""
+        return int(self.fx.shape[0])
+
+    @property
+    def n_wall(self) -> int:
+        """Number of wall particles."""
+        return int(self.wx.shape[0])
+
+    def neighbours_per_particle(self) -> float:
+        """Mean number of fluid + wall neighbours within 2h of a fluid particle."""
+        s2 = 4.0 * self.params.h**2
+        tot = 0
+        for start, nbr, xj, yj in (
+            (self.ff_start, self.ff_nbr, self.fx, self.fy),
+            (self.fw_start, self.fw_nbr, self.wx, self.wy),
+        ):
+            owner = np.repeat(np.arange(self.n_fluid), np.diff(start).astype(np.int64))
+            d2 = (self.fx[owner] - xj[nbr]) ** 2 + (self.fy[owner] - yj[nbr]) ** 2
+            tot += int(np.count_nonzero(d2 < s2))
+        return tot / max(self.n_fluid, 1)
+
+    def particle_steps_per_second(self) -> float:
+        """Fluid particle-steps per second of wall time spent stepping (rebuilds included)."""
+        return self.particle_steps / self.run_seconds if self.run_seconds > 0 else 0.0
+
+    def _set_walls(self, t: float) -> None:
+        assert self.motion is not None
+        kin = np.asarray(self.motion(t), dtype=np.float64).reshape(self.nq, walls.KIN_SIZE)
+        self.kin = kin
+        walls.rigid_wall_update(
+            self.wq,
+            self.r0x,
+            self.r0y,
+            self.n0x,
+            self.n0y,
+            kin,
+            self.wx,
+            self.wy,
+            self.wvx,
+            self.wvy,
+            self.wax,
+            self.way,
+            self.wnx,
+            self.wny,
+        )
+
+    def _rebuild(self) -> None:
+        p = self.params
+        rl = 2.0 * p.h + self.skin
+        allx = np.concatenate([self.fx, self.wx])
+        ally = np.concatenate([self.fy, self.wy])
+        ox, oy, inv, nx, ny = cells.grid(allx, ally, rl)
+        order, start_f = cells.cell_order(self.fx, self.fy, ox, oy, inv, nx, ny)
+        for name in (
+            "fx",
+            "fy",
+            "fvx",
+            "fvy",
+            "frho",
+            "fvx_m",
+            "fvy_m",
+            "frho_m",
+            "fm",
+            "fluid_id",
+        ):
+            setattr(self, name, getattr(self, name)[order])
+        # walls too: the grid origin follows the particles, so a fixed wall's order in the
+        # new grid may differ (the permutation is the identity when it does not)
+        worder, start_w = cells.cell_order(self.wx, self.wy, ox, oy, inv, nx, ny)
+        if np.any(worder != np.arange(worder.shape[0])):
+            for name in (
+                "wx",
+                "wy",
+                "wq",
+                "r0x",
+                "r0y",
+                "n0x",
+                "n0y",
+                "wnx",
+                "wny",
+                "wvx",
+                "wvy",
+                "wax",
+                "way",
+                "wm",
+                "wp",
+                "wrho",
+                "wvisx",
+                "wvisy",
+            ):
+                setattr(self, name, getattr(self, name)[worder])
+        self.ff_start, self.ff_nbr = cells.pair_list(
+            self.fx, self.fy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, True
+        )
+        self.fw_start, self.fw_nbr = cells.pair_list(
+            self.fx, self.fy, self.wx, self.wy, start_w, ox, oy, inv, nx, ny, rl, False
+        )
+        self.wf_start, self.wf_nbr = cells.pair_list(
+            self.wx, self.wy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, False
+        )
+        self.fx0 = self.fx.copy()
+        self.fy0 = self.fy.copy()
+        self.wx0 = self.wx.copy()
+        self.wy0 = self.wy.copy()
+        self.n_rebuilds += 1
+
+    # ---------------------------------------------------------------- stepping
+    def _ctl(self, t_end: float, max_steps: int) -> np.ndarray:
+        p = self.params
+        ctl = np.zeros(integrate.CTL_SIZE)
+        ctl[integrate.CTL_CFL] = p.cfl
+        ctl[integrate.CTL_FIXED_DT] = p.fixed_dt
+        ctl[integrate.CTL_T_END] = t_end
+        ctl[integrate.CTL_SKIN_HALF2] = (0.5 * self.skin) ** 2
+        ctl[integrate.CTL_EULER_EVERY] = p.euler_every
+        ctl[integrate.CTL_MAX_STEPS] = max_steps
+        ctl[integrate.CTL_DT_MIN] = p.dt_min_coef * p.h / p.c0
+        return ctl
+
+    def _run(self, t_end: float, max_steps: int) -> int:
+        done = 0
+        t0 = time.perf_counter()
+        while done < max_steps and self.t < t_end:
+            chunk = max_steps - done if self.motion is None else 1
+            n, rc = integrate.run_chunk(
+                self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fvx_m, self.fvy_m,
+                self.frho_m, self.fm, self.fx0, self.fy0,
+                self.wx, self.wy, self.wvx, self.wvy, self.wax, self.way, self.wnx, self.wny,
+                self.wm, self.wp,
+                self.wrho, self.wvisx, self.wvisy,
+                self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.wf_start,
+                self.wf_nbr, self.prm, self._ctl(t_end, chunk), self.state, self.books,
+                self.drho, self.ax, self.ay, self.book, self.mumax, self.finv,
+            )  # fmt: skip
+            done += n
+            self.particle_steps += n * self.n_fluid
+            if rc == integrate.RC_NONFINITE:
+                self._fail("non-finite acceleration, velocity or density rate")
+            if rc == integrate.RC_DT_MIN:
+                self._fail(
+                    f"time step collapsed to {self.dt:.3e} s (< {self.params.dt_min_coef} h/c0)"
+                )
+            rebuild = rc == integrate.RC_REBUILD
+            if self.motion is not None:
+                self._set_walls(self.t)
+                d2 = cells.max_displacement2(self.wx, self.wy, self.wx0, self.wy0)
+                rebuild = rebuild or d2 > (0.5 * self.skin) ** 2
+            if rebuild or done >= max_steps or self.t >= t_end:
+                self.check()
+            if rebuild:
+                self._rebuild()
+        self.run_seconds += time.perf_counter() - t0
+        return done
+
+    def step(self, n: int = 1) -> int:
+        """Take n time steps; returns n. Raises SphWatchdogError if the run goes wrong."""
+        return self._run(math.inf, n)
+
+    def advance_to(self, t: float) -> int:
+        """Step until the time reaches t [s] (the last step may overshoot by < dt, the time
+        step is never shortened so that the Verlet sequence stays regular); returns the steps.
+        """
+        return self._run(t, 2**62)
+
+    # ---------------------------------------------------------------- watchdog
+    def _fail(self, what: str) -> None:
+        raise SphWatchdogError(f"SPH run failed at t = {self.t:.6g} s, step {self.n_steps}: {what}")
+
+    def check(self) -> None:
+        """Watchdog: raise SphWatchdogError on non-finite values, density outside
+        [1 - rho_band, 1 + rho_band] rho0, a fluid particle inside a quad deeper than
+        penetration_tol dp, or a particle far outside every wall."""
+        p = self.params
+        for name in ("fx", "fy", "fvx", "fvy", "frho"):
+            arr = getattr(self, name)
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                i = int(np.argmax(bad))
+                self._fail(f"non-finite {name[1:]} at fluid particle {self.fluid_id[i]}")
+        r = self.frho / p.rho0
+        out = (r < 1.0 - p.rho_band) | (r > 1.0 + p.rho_band)
+        if out.any():
+            i = int(np.argmax(np.abs(r - 1.0)))
+            self._fail(
+                f"{int(out.sum())} particles with density outside [{1 - p.rho_band:g}, "
+                f"{1 + p.rho_band:g}] rho0; worst rho/rho0 = {r[i]:.4f} at particle "
+                f"{self.fluid_id[i]}, (x, y) = ({self.fx[i]:.4g}, {self.fy[i]:.4g}) m"
+            )
+        depth, i, q = self.max_penetration()
+        if depth > p.penetration_tol * p.dp:
+            self._fail(
+                f"fluid particle {self.fluid_id[i]} at ({self.fx[i]:.4g}, {self.fy[i]:.4g}) m "
+                f"is {depth / p.dp:.2f} dp inside quad {q} (wall penetration; lower dt/cfl, "
+                "raise c0, or thicken the quad)"
+            )
+
+    def max_penetration(self) -> tuple[float, int, int]:
+        """Deepest fluid particle inside a quad: (depth [m], particle index, quad); <= 0: none."""
+        corners = walls.moved_corners(self.quads, self.kin)
+        d, i, q = walls.max_penetration(self.fx, self.fy, corners)
+        return float(d), int(i), int(q)
+
+    # ---------------------------------------------------------------- diagnostics
+    def energies(self) -> Energies:
+        """Energy books of the fluid [J/m] (see Energies)."""
+        p = self.params
+        m = self.fm
+        ke = 0.5 * float(np.sum(m * (self.fvx**2 + self.fvy**2)))
+        pe = -float(np.sum(m * (p.gravity[0] * self.fx + p.gravity[1] * self.fy)))
+        r = self.frho / p.rho0
+        ei = float(np.sum(m * p.c0**2 * (np.log(r) + 1.0 / r - 1.0)))
+        b = self.books
+        return Energies(
+            ke, pe, ei, float(b[integrate.BK_VISC]), float(b[integrate.BK_DIFF]),
+            float(b[integrate.BK_WALL]), float(b[integrate.BK_MECH]),
+        )  # fmt: skip
+
+    def rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(drho/dt [kg/m^3/s], ax, ay [m/s^2]) of the fluid at the current state."""
+        self._wall_pass()
+        forces.fluid_rates(
+            self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wx, self.wy,
+            self.wvx, self.wvy, self.wvisx, self.wvisy, self.wrho, self.wp, self.wm,
+            self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.prm, self.drho,
+            self.ax, self.ay, self.book, self.mumax, self.finv,
+        )  # fmt: skip
+        return self.drho.copy(), self.ax.copy(), self.ay.copy()
+
+    def _wall_pass(self) -> None:
+        forces.wall_extrapolate(
+            self.wx, self.wy, self.wvx, self.wvy, self.wax, self.way, self.wnx, self.wny,
+            self.fx, self.fy, self.fvx, self.fvy, self.frho, self.wf_start, self.wf_nbr,
+            self.prm, self.wp, self.wrho, self.wvisx, self.wvisy,
+        )  # fmt: skip
+
+    def quad_loads(self, point: tuple[float, float] | None = None) -> np.ndarray:
+        """Force of the water on each quad at the current state: (nq, 3) array of
+        Fx, Fy [N/m] and the moment [N m/m] about `point` (default: each quad's centre).
+
+        Minus the sum of the pair pressure (+ no-slip viscous) forces that the quad's wall
+        particles exert on the fluid, so fluid + walls conserve momentum.
+        """
+        self._wall_pass()
+        fwx = np.zeros(self.n_wall)
+        fwy = np.zeros(self.n_wall)
+        forces.wall_particle_forces(
+            self.wx, self.wy, self.wvisx, self.wvisy, self.wrho, self.wp, self.wm, self.fx,
+            self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wf_start, self.wf_nbr,
+            self.prm, fwx, fwy,
+        )  # fmt: skip
+        if point is None:
+            px = np.ascontiguousarray(self.kin[:, 0])
+            py = np.ascontiguousarray(self.kin[:, 1])
+        else:
+            px = np.full(self.nq, float(point[0]))
+            py = np.full(self.nq, float(point[1]))
+        out: np.ndarray = walls.quad_loads(fwx, fwy, self.wx, self.wy, self.wq, self.nq, px, py)
+        return out
+
+    def surface_elevation(self, x0: float, bed: float = 0.0) -> float:
+        """Free-surface elevation [m] at station x0: bed + water column depth, the depth being
+        the fluid mass in the strip |x - x0| < h divided by rho0 * 2h."""
+        p = self.params
+        sel = np.abs(self.fx - x0) < p.h
+        return bed + float(np.sum(self.fm[sel])) / (p.rho0 * 2.0 * p.h)
+
+    def probe_pressure(self, x0: float, y0: float) -> float:
+        """Pressure [Pa] at (x0, y0), kernel-interpolated from the fluid and Shepard-normalised:
+        sum p_f V_f W / sum V_f W (0 if no fluid particle within 2h). Put wall probes on the
+        wall face: the Shepard sum corrects for the missing half of the kernel."""
+        p = self.params
+        d = np.hypot(self.fx - x0, self.fy - y0)
+        sel = np.nonzero(d < 2.0 * p.h)[0]
+        if sel.size == 0:
+            return 0.0
+        w = np.array([wendland_w(float(r), p.h) for r in d[sel]])
+        v = self.fm[sel] / self.frho[sel] * w
+        pf = p.c0**2 * (self.frho[sel] - p.rho0)
+        return float(np.sum(pf * v) / np.sum(v))
+
+    def front(self, min_neighbours: int = 5) -> float:
+        """Largest x [m] of a fluid particle that is not spray: one with at least
+        min_neighbours fluid neighbours within 2h."""
+        s2 = 4.0 * self.params.h**2
+        owner = np.repeat(np.arange(self.n_fluid), np.diff(self.ff_start).astype(np.int64))
+        d2 = (self.fx[owner] - self.fx[self.ff_nbr]) ** 2 + (
+            self.fy[owner] - self.fy[self.ff_nbr]
+        ) ** 2
+        cnt = np.bincount(owner[d2 < s2], minlength=self.n_fluid)
+        ok = cnt >= min_neighbours
+        return float(self.fx[ok].max()) if ok.any() else float("nan")
+
+    def positions_in_initial_order(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fluid (x, y) [m] in the order the particles were given."""
+        inv = np.empty_like(self.fluid_id)
+        inv[self.fluid_id] = np.arange(self.n_fluid)
+        return self.fx[inv], self.fy[inv]

@@ -1,0 +1,175 @@
+"""Fixed and moving walls made of dummy particles (Adami, Hu & Adams 2012, JCP 231:7057).
+
+Walls are convex quadrilaterals, 4 corners counter-clockwise, [m]. Each quad is filled with
+particles on a dp lattice aligned with its first edge (corner 0 -> 1), the first layer dp/2
+inside that edge, and only the particles within n_layers*dp of the quad's boundary are kept
+(a hollow shell: the fluid never sees deeper than the kernel support). Every wall particle
+stores its quad index and its offset from the quad's reference centre (the mean of its initial
+corners), so a quad moves its particles rigidly:
+    x = c + R(theta) r0,   v = v_c + omega x r,   a = a_c + alpha x r - omega^2 r,   r = R r0.
+The kinematics of all quads are one (nq, 9) array: cx, cy, theta, vx, vy, omega, ax, ay, alpha.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tsunami2d.core.jit import jit
+
+KIN_SIZE = 9
+
+
+def check_quads(quads: np.ndarray) -> np.ndarray:
+    """The quads as a float64 (nq, 4, 2) array; raises ValueError unless convex and CCW."""
+    q = np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2)
+    for i, c in enumerate(q):
+        for k in range(4):
+            a, b, d = c[k], c[(k + 1) % 4], c[(k + 2) % 4]
+            cross = (b[0] - a[0]) * (d[1] - b[1]) - (b[1] - a[1]) * (d[0] - b[0])
+            if cross <= 0.0:
+                raise ValueError(f"quad {i} is not convex and counter-clockwise at corner {k}")
+    return q
+
+
+def quad_centres(quads: np.ndarray) -> np.ndarray:
+    """Reference centre of each quad: the mean of its 4 corners, (nq, 2) [m]."""
+    return np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2).mean(axis=1)
+
+
+def quad_wall_particles(quads: np.ndarray, dp: float, n_layers: int) -> tuple[np.ndarray, ...]:
+    """Wall particles of every quad: (x, y, quad index, r0x, r0y, n0x, n0y) [m].
+
+    r0 is the offset from the quad's reference centre (quad_centres), n0 the outward unit
+    normal of the quad edge nearest to the particle (the free-slip direction). Particles lie on a dp
+    lattice aligned with edge 0, the first layer dp/2 inside it, strictly inside the quad and
+    within n_layers*dp of its boundary.
+    """
+    q = check_quads(quads)
+    cen = quad_centres(q)
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    qs: list[np.ndarray] = []
+    nxs: list[np.ndarray] = []
+    nys: list[np.ndarray] = []
+    for i, c in enumerate(q):
+        e = c[1] - c[0]
+        u = e / np.hypot(e[0], e[1])
+        v = np.array([-u[1], u[0]])
+        rel = c - c[0]
+        s = rel @ u
+        t = rel @ v
+        ns = int(math.ceil((s.max() - s.min()) / dp)) + 1
+        nt = int(math.ceil((t.max() - t.min()) / dp)) + 1
+        ss = s.min() + (np.arange(ns) + 0.5) * dp
+        tt = t.min() + (np.arange(nt) + 0.5) * dp
+        sg, tg = np.meshgrid(ss, tt)
+        px = c[0, 0] + sg.ravel() * u[0] + tg.ravel() * v[0]
+        py = c[0, 1] + sg.ravel() * u[1] + tg.ravel() * v[1]
+        depth = np.full(px.shape, np.inf)
+        nx = np.zeros(px.shape)
+        ny = np.zeros(px.shape)
+        for k in range(4):
+            a, b = c[k], c[(k + 1) % 4]
+            ek = b - a
+            nk = np.array([-ek[1], ek[0]]) / np.hypot(ek[0], ek[1])  # inward normal
+            dk = (px - a[0]) * nk[0] + (py - a[1]) * nk[1]
+            closer = dk < depth - 1e-9 * dp  # ties: the first edge wins
+            nx = np.where(closer, -nk[0], nx)
+            ny = np.where(closer, -nk[1], ny)
+            depth = np.minimum(depth, dk)
+        keep = (depth > 1e-9 * dp) & (depth < n_layers * dp)
+        xs.append(px[keep])
+        ys.append(py[keep])
+        nxs.append(nx[keep])
+        nys.append(ny[keep])
+        qs.append(np.full(int(keep.sum()), i, dtype=np.int64))
+    x = np.concatenate(xs) if xs else np.zeros(0)
+    y = np.concatenate(ys) if ys else np.zeros(0)
+    qi = np.concatenate(qs) if qs else np.zeros(0, dtype=np.int64)
+    n0x = np.concatenate(nxs) if nxs else np.zeros(0)
+    n0y = np.concatenate(nys) if nys else np.zeros(0)
+    return x, y, qi, x - cen[qi, 0], y - cen[qi, 1], n0x, n0y
+
+
+def fixed_kinematics(quads: np.ndarray) -> np.ndarray:
+    """Kinematics (nq, 9) of quads at rest at their reference position."""
+    cen = quad_centres(quads)
+    kin = np.zeros((cen.shape[0], KIN_SIZE))
+    kin[:, 0:2] = cen
+    return kin
+
+
+@jit()
+def rigid_wall_update(wq, r0x, r0y, n0x, n0y, kin, wx, wy, wvx, wvy, wax, way, wnx, wny):  # type: ignore[no-untyped-def]
+    """Set wall particle position [m], velocity [m/s], acceleration [m/s^2], normal from kin."""
+    for w in range(wq.shape[0]):
+        q = wq[w]
+        ct = math.cos(kin[q, 2])
+        st = math.sin(kin[q, 2])
+        rx = ct * r0x[w] - st * r0y[w]
+        ry = st * r0x[w] + ct * r0y[w]
+        om = kin[q, 5]
+        al = kin[q, 8]
+        wx[w] = kin[q, 0] + rx
+        wy[w] = kin[q, 1] + ry
+        wvx[w] = kin[q, 3] - om * ry
+        wvy[w] = kin[q, 4] + om * rx
+        wax[w] = kin[q, 6] - al * ry - om * om * rx
+        way[w] = kin[q, 7] + al * rx - om * om * ry
+        wnx[w] = ct * n0x[w] - st * n0y[w]
+        wny[w] = st * n0x[w] + ct * n0y[w]
+
+
+def moved_corners(quads: np.ndarray, kin: np.ndarray) -> np.ndarray:
+    """Corners (nq, 4, 2) [m] of the quads moved rigidly by kin."""
+    q = np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2)
+    r0 = q - quad_centres(q)[:, None, :]
+    ct = np.cos(kin[:, 2])[:, None]
+    st = np.sin(kin[:, 2])[:, None]
+    out = np.empty_like(q)
+    out[..., 0] = kin[:, 0:1] + ct * r0[..., 0] - st * r0[..., 1]
+    out[..., 1] = kin[:, 1:2] + st * r0[..., 0] + ct * r0[..., 1]
+    return out
+
+
+@jit()
+def max_penetration(fx, fy, corners):  # type: ignore[no-untyped-def]
+    """Deepest fluid particle inside any quad: (depth [m], particle, quad); depth <= 0: none.
+
+    depth = distance from the particle to the nearest edge of the quad it is inside.
+    """
+    best = -np.inf
+    bi = -1
+    bq = -1
+    for i in range(fx.shape[0]):
+        for q in range(corners.shape[0]):
+            d = np.inf
+            for k in range(4):
+                ax = corners[q, k, 0]
+                ay = corners[q, k, 1]
+                bx = corners[q, (k + 1) % 4, 0]
+                by = corners[q, (k + 1) % 4, 1]
+                ex = bx - ax
+                ey = by - ay
+                dk = ((fx[i] - ax) * (-ey) + (fy[i] - ay) * ex) / math.sqrt(ex * ex + ey * ey)
+                if dk < d:
+                    d = dk
+            if d > best:
+                best = d
+                bi = i
+                bq = q
+    return best, bi, bq
+
+
+@jit()
+def quad_loads(fwx, fwy, wx, wy, wq, nq, px, py):  # type: ignore[no-untyped-def]
+    """Per quad: (Fx, Fy [N/m], moment about (px[q], py[q]) [N m/m]), serial sum (exact order)."""
+    out = np.zeros((nq, 3))
+    for w in range(wq.shape[0]):
+        q = wq[w]
+        out[q, 0] += fwx[w]
+        out[q, 1] += fwy[w]
+        out[q, 2] += (wx[w] - px[q]) * fwy[w] - (wy[w] - py[q]) * fwx[w]
+    return out
