@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from tsunami2d.planning.terms import Plan
     from tsunami2d.results.reader import Result
     from tsunami2d.run.cost import Estimate
-    from tsunami2d.run.simulate import RunSummary
+    from tsunami2d.run.summary import RunSummary
     from tsunami2d.scene import Scene
 
 

@@ -75,7 +75,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     # Read here, whatever the file's name: tsunami2d.estimate takes only a *.json name as a
     # path (anything else as JSON text), and load_scene reports where a file is not JSON.
     e = estimate(load_scene(args.scene))
-    print(f"zones             {e.n_discs} discs, {e.n_elements} elements")
+    sph = f"{e.n_sph_particles} SPH particles, " if e.n_sph_particles else ""
+    print(f"zones             {sph}{e.n_discs} discs, {e.n_elements} elements")
     print(f"time step         {e.dt:.4g} s (critical {e.dt_critical:.4g} s)")
     print(f"steps             {e.dynamic_steps} dynamic + ~{e.expected_turn_on_steps} turn-on "
           f"(at most {e.max_turn_on_steps})")  # fmt: skip
@@ -98,6 +99,11 @@ def _ratio(value: float | None) -> str:
     return "-" if value is None else f"{value:.3g}"
 
 
+def _zones(s: Any) -> str:
+    sph = f"{s.n_sph_particles} SPH water particles, " if s.n_sph_particles else ""
+    return f"{sph}{s.n_discs} discs, {s.n_elements} elements"
+
+
 def _summary_lines(summary: Any, units: str) -> list[str]:
     from tsunami2d.core.units import from_si, symbol
 
@@ -107,9 +113,11 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
     s = summary
     lines = [
         f"status            {s.status}",
-        f"zones             {s.n_discs} discs, {s.n_elements} elements",
+        f"zones             {_zones(s)}",
         f"time step         {s.dt:.4g} s ({s.dt / s.dt_critical:.2f} of critical "
-        f"{s.dt_critical:.4g} s)",
+        f"{s.dt_critical:.4g} s)"
+        if s.dt_critical == s.dt_critical  # not NaN: the SPH step is adaptive
+        else f"time step         {s.dt:.4g} s on average (adaptive: CFL, force, viscous)",
         f"steps             {s.turn_on_steps} turn-on ({s.turn_on_time:.3g} s) + {s.steps} dynamic",
         f"wall time         {s.wall_time:.2f} s (JIT compile {s.compile_time:.2f} s)",
         f"particle-steps/s  {s.particle_steps_per_second:,.3g}",

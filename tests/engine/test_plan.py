@@ -34,6 +34,7 @@ BASE: dict[str, Any] = {
 }
 
 TERMS = {
+    "sph_water",
     "disc_disc_normal",
     "disc_disc_shear",
     "disc_element_normal",

@@ -224,4 +224,34 @@ def make_plan(scene: Scene) -> Plan:
             f"every {o.frames.interval:g} s" if o.frames else "no frames requested",
         )
     )
-    return Plan(tuple(t))
+    return Plan(tuple(_water_model(scene, t)))
+
+
+#: The terms of the disc model: off in a scene that has no disc bodies.
+DISC_TERMS = ("disc_disc_normal", "disc_disc_shear", "disc_element_normal",
+              "disc_element_shear", "rotation", "curved_envelope", "local_damping",
+              "global_damping", "turn_on", "release")  # fmt: skip
+
+
+def _water_model(scene: Scene, terms: list[Term]) -> list[Term]:
+    """The water model's term first; without disc bodies the disc terms are off."""
+    sph = [b.name for b in scene.bodies if b.model == "sph"]
+    water = [b.name for b in scene.bodies if b.role == "water"]
+    if sph:
+        s = scene.bodies[[b.name for b in scene.bodies].index(sph[0])].sph
+        assert s is not None
+        head = Term("sph_water", True, f"{sph} model 'sph': weakly compressible SPH, dp = "
+                    f"{s.spacing:g}, h/dp = {s.smoothing_ratio:g}, alpha = {s.viscosity:g}, "
+                    f"delta = {s.density_diffusion:g} (docs/sph.md)")  # fmt: skip
+    else:
+        head = Term("sph_water", False, f"{water} model 'discs' (the paper's disc water)"
+                    if water else "no water body")  # fmt: skip
+    if any(b.model == "discs" for b in scene.bodies):
+        return [head, *terms]
+    why = {"turn_on": "SPH water starts in hydrostatic equilibrium: no gravity turn-on"}
+    return [head] + [
+        Term(x.name, False, why.get(x.name, "no disc bodies (the water is SPH)"))
+        if x.name in DISC_TERMS
+        else x
+        for x in terms
+    ]

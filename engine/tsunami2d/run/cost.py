@@ -63,6 +63,7 @@ class Estimate:
     expected_wall_time: float = 0.0  # s, with the expected turn-on
     memory_mb: float = 0.0
     throughput: str = "nominal"  # where c0, c1 came from
+    n_sph_particles: int = 0  # SPH water particles (model "sph")
     accuracy: str | None = None
     expected_errors: dict[str, str] = field(default_factory=dict)
 
@@ -219,6 +220,8 @@ def estimate(scene: Any) -> Estimate:
     from tsunami2d.setup.timestep import time_step
 
     si = to_si(parse_scene(scene))
+    if any(b.model == "sph" for b in si.bodies):
+        return _estimate_sph(si)
     _check_buildable(si)
     model = build_model(si, settle_fills=False)  # a fluid fill settles in the run, not here
     dt, dtc = time_step(si, model)
@@ -269,3 +272,38 @@ def estimate(scene: Any) -> Estimate:
         accuracy=preset,
         expected_errors=dict(PRESETS[preset].expected) if preset else {},
     )
+
+
+#: SPH water: fluid particle-steps per second on one thread (benchmarks/sph_dam_break.py,
+#: H/dp 20-40: 1.4-1.8 M measured) and memory per particle, walls and lists included (KB).
+SPH_PARTICLE_STEPS_PER_S = 1.5e6
+SPH_MEMORY_PER_PARTICLE_KB = 2.0
+#: The adaptive SPH step is CFL h / (c0 + |v|max + ...): the flow's speed taken as 0.1 c0.
+SPH_MACH = 0.1
+
+
+def _estimate_sph(si: Any) -> Estimate:
+    """The cost of an SPH scene: particles from the water polygons' area over dp^2, the
+    time step from the CFL limit at the sound speed, the wall time from the measured rate."""
+    from tsunami2d.core.geometry import polygon_area
+    from tsunami2d.setup.materials import scene_gravity
+    from tsunami2d.sph import sound_speed as sph_sound_speed
+
+    bodies = [b for b in si.bodies if b.model == "sph"]
+    st = bodies[0].sph
+    n = round(sum(polygon_area(b.fill.polygon) for b in bodies) / st.spacing**2)
+    depth = max(float(np.ptp(np.asarray(b.fill.polygon, float)[:, 1])) for b in bodies)
+    c0 = st.sound_speed or sph_sound_speed(scene_gravity(si), depth)
+    h = st.smoothing_ratio * st.spacing
+    dtc = h / c0
+    dt = st.cfl * h / (c0 * (1.0 + SPH_MACH))
+    steps = int(math.ceil(si.run.duration / dt))
+    wall = n * steps / SPH_PARTICLE_STEPS_PER_S
+    return Estimate(
+        n_discs=0, n_elements=len(si.elements), dt=dt, dt_critical=dtc, dynamic_steps=steps,
+        max_turn_on_steps=0, particle_steps=n * steps, wall_time=wall,
+        expected_particle_steps=n * steps, expected_wall_time=wall,
+        memory_mb=BASE_MEMORY_MB + SPH_MEMORY_PER_PARTICLE_KB * n / 1024.0,
+        throughput=f"SPH, nominal {SPH_PARTICLE_STEPS_PER_S:.2g} particle-steps/s",
+        n_sph_particles=n,
+    )  # fmt: skip

@@ -29,7 +29,7 @@ WET_GAP = 0.1
 
 
 class Recorder(Protocol):
-    def sample(self, s: Stepper, t: float, step: int) -> None: ...
+    def sample(self, s: Any, t: float, step: int) -> None: ...
 
     def summary(self) -> dict[str, Any]: ...
 
@@ -205,16 +205,25 @@ class WallRecorder:
     (:mod:`tsunami2d.dem.wall_loads` adds every step's load in the step loop)."""
 
     def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
-        self.name = spec.element
-        self.e = s.model.element_names.index(spec.element)
-        c = s.corners[self.e]
-        assert polygon_area(c) > 0
         water = s.role == WATER
         target = (
             np.array([s.x[water].mean(), s.y[water].mean()])
             if water.any()
             else np.array([s.x.mean(), s.y.mean()])
         )
+        e = s.model.element_names.index(spec.element)
+        self._setup(spec, e, s.corners[e], target, s.model.thickness,
+                    float(s.model.element_unit_weight[e]), s.model.gravity, writer)  # fmt: skip
+        self._arm(s)
+
+    def _setup(self, spec: Any, e: int, c: np.ndarray, target: np.ndarray, thickness: float,
+               unit_weight: float, gravity: float,
+               writer: ResultWriter | None) -> None:  # fmt: skip
+        """The element as a loaded structure, whatever loads it: its face, moment point,
+        weight, pressure bins and the result series (``target``: a point in the water, m)."""
+        self.name = spec.element
+        self.e = e
+        assert polygon_area(c) > 0
         self.normal = (
             np.asarray(spec.face_normal, float) / np.hypot(*spec.face_normal)
             if spec.face_normal is not None
@@ -227,7 +236,7 @@ class WallRecorder:
             low = c[np.abs(c[:, 1] - ymin) <= 1e-6 * max(1.0, np.ptp(c))]
             away = np.argmin(low @ self.normal)
             self.point = low[away]
-        self.width = s.model.thickness
+        self.width = thickness
         self.spec = spec
         self.heel = self.point.copy()
         # The element as a gravity structure: its own weight per unit width (gamma A) unless
@@ -239,7 +248,6 @@ class WallRecorder:
             float(np.sum((cc[:-1, 0] + cc[1:, 0]) * cross)) / (6 * area),
             float(np.sum((cc[:-1, 1] + cc[1:, 1]) * cross)) / (6 * area),
         ])  # fmt: skip
-        unit_weight = s.model.element_unit_weight[self.e]
         self.weight = float(spec.weight) if spec.weight is not None else unit_weight * area
         self.base_width = float(np.ptp(c[:, 0]))
         self.edges = np.linspace(c[:, 1].min(), c[:, 1].max(), spec.pressure_bins + 1)
@@ -247,7 +255,7 @@ class WallRecorder:
         self.max_depth = 0.0
         self.first_load = math.nan
         self.water_density = 1000.0  # kg/m^3, set by build_recorders from the water's material
-        self.gravity = s.model.gravity
+        self.gravity = gravity
         self.t: list[float] = []
         self.f: list[tuple[float, float]] = []
         self.fnt: list[tuple[float, float]] = []
@@ -256,7 +264,6 @@ class WallRecorder:
         # Step peaks of each interval: (time of the peak, value) of the normal push (with the
         # moment then), of |Fx| and of |M|.
         self.peaks: list[tuple[float, float, float, float, float, float, float]] = []
-        self._arm(s)
         self.ts = None
         if writer is not None:
             base = f"observables/walls/{self.name}"
@@ -341,6 +348,14 @@ class WallRecorder:
                 self.first_load = at(W.ACC_FIRST)
         self._clear(s)
         self._depth(s, k)
+        self._append(t, step, Fx, Fy, M, p, peaks, s.dt)
+
+    def _append(self, t: float, step: int, Fx: float, Fy: float, M: float, p: np.ndarray,
+                peaks: tuple[float, float, float, float, float, float, float],
+                dt: float) -> None:  # fmt: skip
+        """One row: the force (N/m), moment (N m/m) and push per bin (N/m) of the interval
+        ending at t (s), with its peaks (time, value pairs as in ``sample``)."""
+        n = self.normal
         fn = -(Fx * n[0] + Fy * n[1])  # pushing into the face is positive
         ft = Fx * -n[1] + Fy * n[0]
         self.t.append(t)
@@ -358,7 +373,7 @@ class WallRecorder:
                 self.ts[4:], ((peaks[0], peaks[1]), (peaks[0], peaks[2]),
                               (peaks[3], peaks[4]), (peaks[5], peaks[6])), strict=True,
             ):  # fmt: skip
-                series.append(step - round((t - tp) / s.dt), tp, value)
+                series.append(step - round((t - tp) / dt), tp, value)
 
     def forces(self) -> WallForces:
         """What has been recorded, as the result reader gives it."""

@@ -15,7 +15,6 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,6 +31,7 @@ from tsunami2d.planning.terms import Plan, make_plan
 from tsunami2d.results.writer import ResultWriter
 from tsunami2d.run.events import Disturbance, build_events
 from tsunami2d.run.recorders import build_recorders
+from tsunami2d.run.summary import RunSummary
 from tsunami2d.scene import parse_scene, to_si
 from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.kinematics import build_kinematics
@@ -44,32 +44,6 @@ from tsunami2d.setup.timestep import time_step
 MAX_ENERGY_GROWTH = 0.05
 #: Simulated time between removals of discs that left the domain (domain.on_exit = "remove"), s.
 REMOVAL_INTERVAL = 0.05
-
-
-@dataclass
-class RunSummary:
-    """Figures of a finished run (SI)."""
-
-    status: str
-    path: str | None
-    n_discs: int
-    n_elements: int
-    dt: float
-    dt_critical: float
-    steps: int
-    turn_on_steps: int
-    turn_on_time: float
-    wall_time: float
-    compile_time: float
-    particle_steps_per_second: float
-    rebuilds: int
-    removed_discs: int
-    threads: str = ""  # threads and threading layer the kernels ran on, and why
-    recorders: dict[str, Any] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-
-    def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
 
 
 def simulate(
@@ -97,6 +71,10 @@ def simulate(
     user_scene = parse_scene(scene)  # type: ignore[arg-type]
     si = to_si(user_scene)
     plan = make_plan(si)
+    if plan["sph_water"]:
+        from tsunami2d.run.sph_run import simulate_sph
+
+        return simulate_sph(si, user_scene, plan, out, progress, should_stop, wall0, threads)
     if progress is not None and any(b.fill is not None and b.fill.packing == "fluid"
                                     for b in si.bodies):  # fmt: skip
         # A fluid fill settles with the compiled kernels: on the first run they compile first.

@@ -138,12 +138,49 @@ Role = Literal["water", "rock", "slide", "impactor"]
 ROLE_CODES: dict[str, int] = {"water": 0, "rock": 1, "slide": 2, "impactor": 3}
 
 
+class SphWater(_Model):
+    """Numerical settings of a water body modelled with SPH (docs/sph.md)."""
+
+    spacing: Annotated[float, Field(gt=0), Dim("length")] = Field(
+        description="Particle spacing dp (m or ft): particles on a square lattice of this "
+        "spacing fill the body's polygon; the still depth over dp is its resolution "
+        "(docs/sph.md: 20 gives the dam-break impact within 1 %)."
+    )
+    smoothing_ratio: Annotated[float, Field(ge=1.2, le=3.0)] = Field(
+        2.0, description="Smoothing length over spacing, h/dp (Wendland C2, support 2h)."
+    )
+    viscosity: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.02, description="Monaghan artificial viscosity alpha (0.01 for waves, 0.02 impacts)."
+    )
+    density_diffusion: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.1, description="delta-SPH density diffusion coefficient (Fourtakas-corrected)."
+    )
+    sound_speed: Annotated[float | None, Field(gt=0), Dim("velocity")] = Field(
+        None,
+        description="Numerical sound speed c0; default max(20 sqrt(g H), 10 v_max) with H the "
+        "deepest water and v_max the fastest prescribed motion.",
+    )
+    slip: Literal["free", "no"] = Field(
+        "free", description="Walls: free slip (waves, run-up) or no slip."
+    )
+    cfl: Annotated[float, Field(gt=0, le=0.4)] = Field(
+        0.2, description="Time-step factor of the CFL, force and viscous limits."
+    )
+
+
 class DiscBody(_Model):
-    """A named body of discs: water, rock, landslide or impactor."""
+    """A named body: water, rock, landslide or impactor; discs, or SPH particles for water."""
 
     name: str = Field(min_length=1)
     material: str
     role: Role
+    model: Literal["discs", "sph"] = Field(
+        "discs",
+        description="How the body is modelled: 'discs' (the paper's model) or 'sph' "
+        "(water only: weakly compressible SPH particles filling fill.polygon, settings in "
+        "'sph').",
+    )
+    sph: SphWater | None = Field(None, description="SPH settings; required with model 'sph'.")
     fill: Fill | None = None
     discs: Annotated[list[tuple[float, float, float]] | None, Dim("length")] = Field(
         None, description="Explicit discs [[x, y, r], ...]."
@@ -157,6 +194,21 @@ class DiscBody(_Model):
 
     @model_validator(mode="after")
     def _fill_or_discs(self) -> DiscBody:
+        if self.model == "sph":
+            if self.role != "water":
+                raise ValueError(f"model 'sph' is for water; a {self.role} body is discs")
+            if self.sph is None:
+                raise ValueError("model 'sph' needs 'sph': {\"spacing\": dp} at least")
+            if self.fill is None or self.discs is not None:
+                raise ValueError("an SPH body fills fill.polygon; give fill, not discs")
+            if self.fill.radius is not None or self.fill.packing is not None:
+                raise ValueError(
+                    "fill.radius and fill.packing are for disc water; an SPH body's "
+                    "resolution is sph.spacing"
+                )
+            return self
+        if self.sph is not None:
+            raise ValueError("'sph' settings need model 'sph'")
         if (self.fill is None) == (self.discs is None):
             raise ValueError("give exactly one of fill (a polygon and radius) or discs")
         if self.fill is not None and self.fill.packing is None:

@@ -36,6 +36,40 @@ def _body_points(scene: Scene, k: int) -> np.ndarray:
     return np.concatenate([d[:, :2] - d[:, 2:3], d[:, :2] + d[:, 2:3]])
 
 
+#: Disturbances that SPH water takes, and what each of the others needs.
+SPH_DISTURBANCES = ("tilt", "fault", "motion", "rotation")
+
+
+def _check_sph(scene: Scene, err: _Errors) -> None:
+    """What SPH water cannot do yet, each at its field with the way out."""
+    sph = [i for i, b in enumerate(scene.bodies) if b.model == "sph"]
+    if not sph:
+        return
+    discs = [i for i, b in enumerate(scene.bodies) if b.model == "discs"]
+    for i in discs:
+        err.add(("bodies", i, "model"),
+                f"body {scene.bodies[i].name!r} is discs beside SPH water "
+                f"{scene.bodies[sph[0]].name!r}: discs in SPH water need the two-way coupling, "
+                "not available yet; model the water as discs too (model 'discs'), or leave "
+                "this body out", scene.bodies[i].model)  # fmt: skip
+    first = scene.bodies[sph[0]].sph
+    for i in sph[1:]:
+        if scene.bodies[i].sph != first:
+            err.add(("bodies", i, "sph"),
+                    "every SPH water body must have the same 'sph' settings (one particle "
+                    f"model); copy those of body {scene.bodies[sph[0]].name!r}", None)  # fmt: skip
+    for i, d in enumerate(scene.disturbances):
+        if d.kind not in SPH_DISTURBANCES:
+            err.add(("disturbances", i, "kind"),
+                    f"a {d.kind!r} disturbance does not work with SPH water yet (it takes "
+                    f"{list(SPH_DISTURBANCES)}: moving elements); use disc water for it",
+                    d.kind)  # fmt: skip
+    if scene.run.time_step != "auto":
+        err.add(("run", "time_step"),
+                "SPH water takes its time step from the CFL, force and viscous limits: set "
+                "run.time_step to \"auto\" (sph.cfl scales it)", scene.run.time_step)  # fmt: skip
+
+
 def check_scene(scene: Scene) -> Scene:
     """Check references between parts of ``scene``; return it unchanged or raise
     ``pydantic.ValidationError`` listing every problem with its location."""
@@ -54,7 +88,7 @@ def check_scene(scene: Scene) -> Scene:
 
     for i, b in enumerate(scene.bodies):
         need_material(("bodies", i, "material"), b.material)
-        if b.fill is not None and b.fill.radius is None:
+        if b.fill is not None and b.fill.radius is None and b.model == "discs":
             if b.role != "water":
                 err.add(("bodies", i, "fill", "radius"),
                         "give the disc radius (only water fills take theirs from run.accuracy)",
@@ -73,9 +107,16 @@ def check_scene(scene: Scene) -> Scene:
                         "a 'fluid' fill settles to its polygon's top edge (the still-water "
                         "level) and this polygon has no horizontal top edge at least a disc "
                         "wide: give it one, or use packing 'random' or 'hex'", "fluid")  # fmt: skip
+    _check_sph(scene, err)
     for mat_name, mat in scene.materials.items():
         if mat.normal_stiffness is None and mat.bulk_modulus is None:
             users = [b for b in scene.bodies if b.material == mat_name]
+            if (
+                users
+                and all(b.model == "sph" for b in users)
+                and not any(e.material == mat_name for e in scene.elements)
+            ):
+                continue  # SPH water takes only its density (its stiffness is c0)
             water_only = bool(users) and all(b.role == "water" and b.fill for b in users)
             water_only = water_only and not any(e.material == mat_name for e in scene.elements)
             if scene.run.accuracy is None or not water_only:

@@ -10,7 +10,7 @@ import numpy as np
 from tsunami2d.dem.system import Model
 from tsunami2d.dem.watchdog import MAX_OVERLAP
 from tsunami2d.scene.schema import Scene
-from tsunami2d.setup.kinematics import build_kinematics
+from tsunami2d.setup.kinematics import Kinematics, build_kinematics, history
 
 
 def time_step(si: Scene, model: Model) -> tuple[float, float]:
@@ -98,7 +98,6 @@ def check_fixed_time_step(dt: float, dtc: float, what: str, speed: float, r_min:
 def prescribed_speed(si: Scene, model: Model) -> float:
     """The largest speed (m/s) a scene prescribes: impacts, bursts, element motion (with the
     rotation's speed at the elements' far corners) and base shaking (from its velocity)."""
-    from tsunami2d.setup.kinematics import history
 
     speeds = [0.0]
     for d in si.disturbances:
@@ -108,10 +107,18 @@ def prescribed_speed(si: Scene, model: Model) -> float:
             speeds.append(d.velocity)
     centres = model.corners.mean(axis=1) if model.n_elements else np.zeros((0, 2))
     kin = build_kinematics(si, model.element_names, [e.role for e in si.elements], centres)
+    speeds.append(kinematic_speed(kin, model.corners))
+    return max(speeds)
+
+
+def kinematic_speed(kin: Kinematics | None, corners: np.ndarray) -> float:
+    """The largest speed (m/s) of prescribed element motion (with the rotation's speed at the
+    elements' far corners) and base shaking (from its velocity); 0 without either."""
+    speeds = [0.0]
     if kin is not None:
         tab = kin.table
         if kin.elements.size:
-            reach = float(np.ptp(model.corners.reshape(-1, 2), axis=0).max())
+            reach = float(np.ptp(corners.reshape(-1, 2), axis=0).max())
             speeds.append(float(np.max(np.hypot(tab[:, 4], tab[:, 5]) + np.abs(tab[:, 6]) * reach)))
         if kin.base is not None:
             _t, _dx, _dy, vx, vy = history(kin.base, "acceleration")

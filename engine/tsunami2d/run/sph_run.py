@@ -1,0 +1,401 @@
+"""An analysis of SPH water (``model: "sph"``): the water starts in hydrostatic equilibrium, so
+there is no gravity turn-on; the dynamic analysis runs in chunks between samples and frames,
+with the same recorders (run-up, gauges, wall forces and the design check, energy) and the same
+HDF5 layout as disc water (docs/results-format.md), SPH frames under ``particles/sph``.
+
+Wall loads are the instant loads at each sample (the disc runs record interval means): the
+peaks and the impulse are at the sample interval's resolution.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from tsunami2d.core.errors import NumericalInstability
+from tsunami2d.core.geometry import distance_to_segments
+from tsunami2d.core.progress import Progress
+from tsunami2d.core.threads import ThreadGovernor
+from tsunami2d.core.version import __version__
+from tsunami2d.planning.terms import Plan
+from tsunami2d.results.writer import ResultWriter
+from tsunami2d.run.recorders import (
+    EnergyRecorder,
+    GaugeRecorder,
+    Recorder,
+    RunupRecorder,
+    WallRecorder,
+)
+from tsunami2d.run.summary import RunSummary
+from tsunami2d.scene.schema import Scene
+from tsunami2d.setup.kinematics import build_kinematics
+from tsunami2d.setup.materials import density, scene_gravity
+from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water
+from tsunami2d.setup.timestep import kinematic_speed
+from tsunami2d.sph import SphModel, SphParams, SphWatchdogError
+from tsunami2d.sph import forces as sph_forces
+
+#: A fluid particle is wet on an element within this many spacings of its surface.
+WET_SPACINGS = 1.5
+#: Fewer fluid neighbours within 2h than this: spray, not the water body (run-up, gauges).
+MIN_NEIGHBOURS = 5
+
+
+def _corners(m: SphModel, setup: SphWaterSetup) -> np.ndarray:
+    from tsunami2d.sph.walls import moved_corners
+
+    return setup.corners if m.motion is None else moved_corners(setup.corners, m.kin)
+
+
+def _body(m: SphModel) -> np.ndarray:
+    """Mask of the fluid particles that belong to the water body (not spray)."""
+    s2 = 4.0 * m.params.h**2
+    owner = np.repeat(np.arange(m.n_fluid), np.diff(m.ff_start).astype(np.int64))
+    nbr = m.ff_nbr.astype(np.int64)
+    d2 = (m.fx[owner] - m.fx[nbr]) ** 2 + (m.fy[owner] - m.fy[nbr]) ** 2
+    return np.bincount(owner[d2 < s2], minlength=m.n_fluid) >= MIN_NEIGHBOURS
+
+
+def _near(m: SphModel, corners: np.ndarray, elements: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Indices of the fluid particles of ``mask`` within WET_SPACINGS dp of the elements."""
+    idx = np.flatnonzero(mask)
+    pts = np.stack([m.fx[idx], m.fy[idx]], axis=1)
+    near = np.zeros(idx.size, bool)
+    for e in elements:
+        near |= distance_to_segments(pts, corners[e]) < WET_SPACINGS * m.params.dp
+    return idx[near]
+
+
+class SphRunupRecorder(RunupRecorder):
+    """The run-up of SPH water: the highest particle of the water body (not spray) wet on the
+    shore elements, its top (y + dp/2), above still water; inundation as for discs."""
+
+    def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup,
+                 writer: ResultWriter | None) -> None:  # fmt: skip
+        self.setup = setup
+        self.name = spec.name
+        self.direction = spec.direction
+        self.elements = np.array([setup.element_names.index(e) for e in spec.elements])
+        self.swl = (
+            spec.still_water_level
+            if spec.still_water_level is not None
+            else setup.still_water_level
+        )
+        qx, qy = self._wet_points(m)  # type: ignore[arg-type]
+        below = qy <= self.swl + 1e-9
+        self.shoreline_x = (
+            float(self.direction * np.max(self.direction * qx[below])) if below.any() else math.nan
+        )
+        self.t, self.elev, self.inund = [], [], []
+        self.ts = None
+        if writer is not None:
+            base = f"observables/runup/{self.name}"
+            self.ts = (
+                writer.time_series(f"{base}/elevation", unit="m"),
+                writer.time_series(f"{base}/inundation", unit="m"),
+            )
+            writer.set_attrs(base, still_water_level=self.swl, shoreline_x=self.shoreline_x,
+                             elements=list(spec.elements))  # fmt: skip
+
+    def _wet_points(self, m: Any) -> tuple[np.ndarray, np.ndarray]:
+        i = _near(m, _corners(m, self.setup), self.elements, _body(m))
+        return m.fx[i], m.fy[i] + 0.5 * m.params.dp
+
+
+class SphGaugeRecorder(GaugeRecorder):
+    """Free-surface elevation above still water at x stations, from the water's mass: the
+    column in the strip |x - x_g| < h holds M / (rho0 2h) of water above the strip's lowest
+    particle's bottom (so a moving bed is followed); NaN where the strip holds no water body."""
+
+    def __init__(self, spec: Any, m: SphModel, swl: float, writer: ResultWriter | None) -> None:
+        self.x = np.asarray(spec.x, dtype=float)
+        self.half = m.params.h if spec.width is None else 0.5 * spec.width
+        self.swl = swl
+        self.t, self.eta = [], []
+        self.ts = None
+        if writer is not None:
+            self.ts = writer.time_series(
+                "observables/gauges/elevation", unit="m", value_shape=(self.x.size,)
+            )
+            writer.write_static("observables/gauges", {"x": self.x}, units={"x": "m"})
+            writer.set_attrs("observables/gauges", still_water_level=swl)
+
+    def sample(self, s: Any, t: float, step: int) -> None:
+        m: SphModel = s
+        body = _body(m)
+        eta = np.full(self.x.size, np.nan)
+        for g, xg in enumerate(self.x):
+            sel = body & (np.abs(m.fx - xg) < self.half)
+            if sel.any():
+                bed = float(m.fy[sel].min()) - 0.5 * m.params.dp
+                column = float(m.fm[sel].sum()) / (m.params.rho0 * 2.0 * self.half)
+                eta[g] = bed + column - self.swl
+        self.t.append(t)
+        self.eta.append(eta)
+        if self.ts is not None:
+            self.ts.append(step, t, eta)
+
+
+def wall_particle_forces(m: SphModel) -> tuple[np.ndarray, np.ndarray]:
+    """Force of the water on each wall particle now, (fx, fy) N/m."""
+    m._wall_pass()
+    fwx = np.zeros(m.n_wall)
+    fwy = np.zeros(m.n_wall)
+    sph_forces.wall_particle_forces(
+        m.wx, m.wy, m.wvisx, m.wvisy, m.wrho, m.wp, m.wm, m.fx, m.fy, m.fvx, m.fvy, m.frho,
+        m.fm, m.wf_start, m.wf_nbr, m.prm, fwx, fwy,
+    )  # fmt: skip
+    return fwx, fwy
+
+
+class SphWallRecorder(WallRecorder):
+    """Wall forces of SPH water on one element: the pressure (and viscous) forces on its wall
+    particles, instant at each sample, with the push per height bin of its face."""
+
+    def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup, si: Scene,
+                 writer: ResultWriter | None) -> None:  # fmt: skip
+        e = setup.element_names.index(spec.element)
+        g = scene_gravity(si)
+        unit_weight = density(si.materials[si.elements[e].material], g) * g
+        target = np.array([m.fx.mean(), m.fy.mean()])
+        self._setup(spec, e, setup.corners[e], target, si.thickness, unit_weight, g, writer)
+        self.setup = setup
+        self.water_density = setup.rho0
+
+    def sample(self, s: Any, t: float, step: int) -> None:
+        m: SphModel = s
+        fwx, fwy = wall_particle_forces(m)
+        k = m.wq == self.e
+        fx, fy = fwx[k], fwy[k]
+        Fx, Fy = float(fx.sum()), float(fy.sum())
+        M = float(np.sum((m.wx[k] - self.point[0]) * fy - (m.wy[k] - self.point[1]) * fx))
+        n = self.normal
+        push = -(fx * n[0] + fy * n[1])
+        p = np.histogram(m.wy[k], bins=self.edges, weights=push)[0]
+        fn = -(Fx * n[0] + Fy * n[1])
+        if fn > 0 and math.isnan(self.first_load) and t > 0:
+            self.first_load = t
+        wet = _near(m, _corners(m, self.setup), np.array([self.e]), np.ones(m.n_fluid, bool))
+        if wet.size:
+            self.max_depth = max(self.max_depth, float(m.fy[wet].max()) + 0.5 * m.params.dp
+                                 - self.ymin)  # fmt: skip
+        # Instant loads: each peak is at the sample itself (dt only converts t - tp = 0).
+        self._append(t, step, Fx, Fy, M, p, (t, fn, M, t, Fx, t, M), 1.0)
+
+
+class SphEnergyRecorder(EnergyRecorder):
+    """The SPH water's books, J for the scene's thickness: kinetic, potential above the lowest
+    particle at t = 0, elastic (compression), dissipated (artificial viscosity and density
+    diffusion) and input (work of the walls on the water)."""
+
+    def __init__(self, m: SphModel, thickness: float, writer: ResultWriter | None) -> None:
+        self.thickness = thickness
+        g = math.hypot(*m.params.gravity)
+        self.pe0 = -g * float(m.fy.min()) * float(m.fm.sum())  # lowest particle's level
+        self.t, self.rows = [], []
+        self.ts = None
+        if writer is not None:
+            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
+
+    def sample(self, s: Any, t: float, step: int) -> None:
+        e = s.energies()
+        w = self.thickness
+        row = (e.kinetic * w, (e.potential + self.pe0) * w, e.internal * w,
+               (e.viscous + e.diffusion) * w, e.wall * w)  # fmt: skip
+        self.t.append(t)
+        self.rows.append(row)
+        if self.ts is not None:
+            for ts, v in zip(self.ts, row, strict=True):
+                ts.append(step, t, v)
+
+
+class SphFrameRecorder:
+    """SPH particle positions, velocities, pressure and density (in their initial order) and
+    the element corners, at an interval."""
+
+    def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup,
+                 writer: ResultWriter | None) -> None:  # fmt: skip
+        self.setup = setup
+        self.count = 0
+        n = m.n_fluid
+        self.ts = None
+        if writer is not None:
+            self.ts = (
+                writer.time_series("particles/sph/position", unit="m", value_shape=(n, 2)),
+                writer.time_series("particles/sph/velocity", unit="m/s", value_shape=(n, 2)),
+                writer.time_series("particles/sph/pressure", unit="Pa", value_shape=(n,)),
+                writer.time_series("particles/sph/density", unit="kg/m^3", value_shape=(n,)),
+                writer.time_series("particles/elements/corners", unit="m",
+                                   value_shape=(setup.corners.shape[0], 4, 2)),
+            )  # fmt: skip
+
+    def sample(self, s: Any, t: float, step: int) -> None:
+        m: SphModel = s
+        self.count += 1
+        if self.ts is None:
+            return
+        inv = np.empty_like(m.fluid_id)
+        inv[m.fluid_id] = np.arange(m.n_fluid)
+        p = m.params
+        self.ts[0].append(step, t, np.stack([m.fx[inv], m.fy[inv]], axis=1))
+        self.ts[1].append(step, t, np.stack([m.fvx[inv], m.fvy[inv]], axis=1))
+        self.ts[2].append(step, t, p.c0**2 * (m.frho[inv] - p.rho0))
+        self.ts[3].append(step, t, m.frho[inv])
+        self.ts[4].append(step, t, _corners(m, self.setup))
+
+    def summary(self) -> dict[str, Any]:
+        return {"frames": self.count}
+
+
+def warm_up_sph() -> float:
+    """Compile (or load from the cache) the SPH kernels on a 16-particle tank; seconds."""
+    t0 = time.perf_counter()
+    params = SphParams(dp=0.1, c0=10.0)
+    box = [[(-0.6, -0.6), (1.0, -0.6), (1.0, 0.0), (-0.6, 0.0)],
+           [(-0.6, 0.0), (0.0, 0.0), (0.0, 1.0), (-0.6, 1.0)]]  # fmt: skip
+    m = SphModel.from_polygons(params, [[(0.0, 0.0), (0.4, 0.0), (0.4, 0.4), (0.0, 0.4)]], box)
+    m.step(2)
+    m.energies()
+    wall_particle_forces(m)
+    return time.perf_counter() - t0
+
+
+def simulate_sph(
+    si: Scene,
+    user_scene: Scene,
+    plan: Plan,
+    out: str | os.PathLike[str] | None,
+    progress: Callable[[Progress], None] | None,
+    should_stop: Callable[[], bool] | None,
+    wall0: float,
+    threads: int | None,
+) -> RunSummary:
+    """Run an SPH scene (see the module docstring); returns its summary (SI)."""
+    names = [e.name for e in si.elements]
+    c0 = np.array([np.asarray(e.corners, float) for e in si.elements]).reshape(-1, 4, 2)
+    kin = build_kinematics(si, names, [e.role for e in si.elements], c0.mean(axis=1))
+    setup = build_sph_water(si, kinematic_speed(kin, c0))
+    m = setup.model
+    governor = ThreadGovernor(m.n_fluid, threads)
+    try:
+        if progress is not None:
+            progress(Progress("compile", 0.0, 0.0, 0, time.perf_counter() - wall0, 0.0))
+        t_compile = warm_up_sph()
+        writer = None
+        if out is not None:
+            writer = ResultWriter(
+                out, scene_json=user_scene.model_dump_json(by_alias=True),
+                units=user_scene.units, engine_version=__version__, plan=plan.as_dict(),
+                metadata={"n_discs": 0, "n_sph_particles": m.n_fluid,
+                          "sph_spacing": m.params.dp, "sound_speed": m.params.c0},
+            )  # fmt: skip
+            inv = np.empty_like(m.fluid_id)
+            inv[m.fluid_id] = np.arange(m.n_fluid)
+            writer.write_static(
+                "particles/sph", {"mass": m.fm[inv]}, units={"mass": "kg/m"},
+                attrs={"spacing": m.params.dp, "smoothing_length": m.params.h},
+            )  # fmt: skip
+            writer.write_strings("parameters", "body_names", [b.name for b in si.bodies])
+            writer.write_strings("particles/elements", "names", names)
+        recs, frames = _recorders(si, m, setup, writer)
+        try:
+            status = _dynamic(si, m, recs, frames, progress, should_stop, wall0)
+        except SphWatchdogError as exc:
+            report = {"phase": "dynamic", "time": m.t, "step": m.n_steps, "time_step": m.dt,
+                      "quantity": "SPH state", "diagnosis": str(exc),
+                      "fix": "reduce sph.cfl, refine sph.spacing, or check that the elements "
+                      "close the water in (no gap wider than the spacing)"}  # fmt: skip
+            if writer is not None:
+                writer.write_summary({"status": "incomplete", "diagnosis": report})
+                writer.close(status="incomplete", diagnosis=json.dumps(report, default=str))
+            raise NumericalInstability(str(exc), report) from None
+        except BaseException as exc:
+            if writer is not None:
+                writer.close(status="incomplete", diagnosis=repr(exc))
+            raise
+        wall = time.perf_counter() - wall0
+        steps = m.n_steps
+        summary = RunSummary(
+            status=status, path=str(out) if out is not None else None, n_discs=0,
+            n_elements=len(si.elements), dt=m.t / max(steps, 1), dt_critical=math.nan,
+            steps=steps, turn_on_steps=0, turn_on_time=0.0, wall_time=wall,
+            compile_time=t_compile,
+            particle_steps_per_second=m.n_fluid * steps / max(wall - t_compile, 1e-9),
+            rebuilds=m.n_rebuilds, removed_discs=0, threads=governor.describe(),
+            recorders={k: r.summary() for k, r in recs.items()}, n_sph_particles=m.n_fluid,
+        )  # fmt: skip
+        if writer is not None:
+            writer.write_summary({k: v for k, v in summary.as_dict().items() if k != "path"})
+            writer.close(status=status)
+        return summary
+    finally:
+        governor.close()
+
+
+def _recorders(
+    si: Scene, m: SphModel, setup: SphWaterSetup, writer: ResultWriter | None
+) -> tuple[dict[str, Recorder], SphFrameRecorder | None]:
+    o = si.outputs
+    recs: dict[str, Recorder] = {}
+    for spec in o.runup:
+        recs[f"runup/{spec.name}"] = SphRunupRecorder(spec, m, setup, writer)
+    if o.gauges is not None:
+        recs["gauges"] = SphGaugeRecorder(o.gauges, m, setup.still_water_level, writer)
+    for w in o.walls:
+        recs[f"walls/{w.element}"] = SphWallRecorder(w, m, setup, si, writer)
+    if o.energy:
+        recs["energy"] = SphEnergyRecorder(m, si.thickness, writer)
+    frames = SphFrameRecorder(o.frames, m, setup, writer) if o.frames is not None else None
+    return recs, frames
+
+
+def _dynamic(
+    si: Scene,
+    m: SphModel,
+    recs: dict[str, Recorder],
+    frames: SphFrameRecorder | None,
+    progress: Callable[[Progress], None] | None,
+    should_stop: Callable[[], bool] | None,
+    wall0: float,
+) -> str:
+    """Step to each sample and frame time (the adaptive step is never shortened, so a record
+    is taken at the first step at or after its time) and record."""
+    end = si.run.duration
+    sample = si.outputs.sample_interval
+    frame = si.outputs.frames.interval if si.outputs.frames is not None else math.inf
+    for r in recs.values():
+        r.sample(m, 0.0, 0)
+    if frames is not None:
+        frames.sample(m, 0.0, 0)
+    k_sample, k_frame = 1, 1
+    last, recorded = 0.0, 0.0
+    while m.t < end - 1e-12:
+        target = min(end, k_sample * sample, k_frame * frame)
+        m.advance_to(target)
+        t = m.t
+        due = k_sample * sample <= t + 1e-12
+        while k_sample * sample <= t + 1e-12:
+            k_sample += 1
+        if due or t >= end - 1e-12:  # every sample, and the end as the disc runs record it
+            recorded = t
+            for r in recs.values():
+                r.sample(m, t, m.n_steps)
+        if k_frame * frame <= t + 1e-12:
+            while k_frame * frame <= t + 1e-12:
+                k_frame += 1
+            if frames is not None:
+                frames.sample(m, t, m.n_steps)
+        now = time.perf_counter()
+        if progress is not None and (now - last > 0.1 or t >= end):
+            last = now
+            progress(Progress("dynamic", t, end, m.n_steps, now - wall0, min(1.0, t / end)))
+        if should_stop is not None and should_stop():
+            return "cancelled"
+    del recorded
+    return "complete"

@@ -1,0 +1,102 @@
+"""An SI scene's SPH water made into an :class:`tsunami2d.sph.SphModel`: the particles filling
+its water polygons (hydrostatic at t = 0), the elements as Adami walls, the prescribed element
+motion (tilt, fault offset, motion and rotation histories) as the walls' rigid kinematics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tsunami2d.core.geometry import orient_ccw
+from tsunami2d.scene.schema import Scene, SphWater
+from tsunami2d.setup.kinematics import Kinematics, build_kinematics
+from tsunami2d.setup.materials import density, scene_gravity
+from tsunami2d.sph import SphModel, SphParams, sound_speed
+
+F64 = NDArray[np.float64]
+#: Half-width of the central difference that gives the walls' accelerations, s.
+ACCEL_DT = 1e-4
+
+
+@dataclass
+class SphWaterSetup:
+    """What a run needs of an SPH scene (SI)."""
+
+    model: SphModel
+    settings: SphWater
+    element_names: list[str]
+    corners: F64  # (n_elements, 4, 2), counter-clockwise, at t = 0, m
+    still_water_level: float  # highest top edge of the water polygons, m
+    depth: float  # deepest water, m
+    rho0: float  # kg/m^3
+
+
+def _motion(kin: Kinematics, corners: F64) -> Callable[[float], F64]:
+    """``motion(t)`` of SphModel: per element (cx, cy, theta, vx, vy, omega, ax, ay, alpha) of
+    its reference centre (the mean of its corners at t = 0), after the disc stepper's rule: the
+    corners shifted by (dx, dy), then turned by theta about the pivot (dem.integrate)."""
+    c0 = corners.mean(axis=1)
+    n = corners.shape[0]
+    rows = [(int(e), kin.start[k], kin.start[k + 1]) for k, e in enumerate(kin.elements)]
+
+    def pose(t: float) -> F64:
+        out = np.zeros((n, 6))
+        out[:, 0:2] = c0
+        for e, lo, hi in rows:
+            tab = kin.table[lo:hi]
+            dx, dy, th, vx, vy, w = (float(np.interp(t, tab[:, 0], tab[:, k])) for k in range(1, 7))
+            c, s = math.cos(th), math.sin(th)
+            px, py = kin.pivot[e]
+            ax, ay = c0[e, 0] + dx - px, c0[e, 1] + dy - py
+            cx, cy = px + c * ax - s * ay, py + s * ax + c * ay
+            out[e] = (
+                cx,
+                cy,
+                th,
+                c * vx - s * vy - w * (cy - py),
+                s * vx + c * vy + w * (cx - px),
+                w,
+            )
+        return out
+
+    def motion(t: float) -> F64:
+        now = pose(t)
+        lo, hi = pose(max(0.0, t - ACCEL_DT)), pose(t + ACCEL_DT)
+        rate = (hi - lo) / (t + ACCEL_DT - max(0.0, t - ACCEL_DT))
+        return np.concatenate([now, rate[:, 3:6]], axis=1)
+
+    return motion
+
+
+def build_sph_water(si: Scene, prescribed_speed: float = 0.0) -> SphWaterSetup:
+    """The SPH model of an SI scene whose water bodies are all ``model: "sph"`` (and that has
+    no disc bodies: scene/validate.py refuses them). ``prescribed_speed`` (m/s), the fastest
+    motion the scene prescribes, enters the default sound speed (at least 10 times it)."""
+    bodies = [b for b in si.bodies if b.model == "sph"]
+    assert bodies and all(b.fill is not None for b in bodies)
+    settings = bodies[0].sph
+    assert settings is not None
+    g = scene_gravity(si)
+    polys = [orient_ccw(np.asarray(b.fill.polygon, dtype=float)) for b in bodies if b.fill]
+    depth = max(float(np.ptp(p[:, 1])) for p in polys)
+    swl = max(float(p[:, 1].max()) for p in polys)
+    rho0 = density(si.materials[bodies[0].material], g)
+    c0 = settings.sound_speed or sound_speed(g, depth, prescribed_speed)
+    params = SphParams(
+        dp=settings.spacing, c0=c0, h_over_dp=settings.smoothing_ratio, rho0=rho0,
+        alpha=settings.viscosity, delta=settings.density_diffusion, gravity=(0.0, -g),
+        slip=settings.slip, cfl=settings.cfl,
+    )  # fmt: skip
+    corners = np.array(
+        [orient_ccw(np.asarray(e.corners, dtype=float)) for e in si.elements]
+    ).reshape(-1, 4, 2)
+    names = [e.name for e in si.elements]
+    kin = build_kinematics(si, names, [e.role for e in si.elements], corners.mean(axis=1))
+    motion = _motion(kin, corners) if kin is not None and kin.elements.size else None
+    model = SphModel.from_polygons(params, polys, corners, motion)
+    return SphWaterSetup(model, settings, names, corners, swl, depth, rho0)
