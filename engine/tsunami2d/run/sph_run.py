@@ -110,12 +110,18 @@ class SphRunupRecorder(RunupRecorder):
 
 class SphGaugeRecorder(GaugeRecorder):
     """Free-surface elevation above still water at x stations, from the water's mass: the
-    column in the strip |x - x_g| < h holds M / (rho0 2h) of water above the strip's lowest
-    particle's bottom (so a moving bed is followed); NaN where the strip holds no water body."""
+    depth is the mass per unit length at x_g, sum m w(x - x_g) / rho0 with a smooth bell
+    w(s) = (1 + cos(pi s / R)) / 2R (R = 2h, or half the gauge width given), above the lowest
+    bed there: the top of the highest element under the water at x_g, where the elements are
+    now (so a moving bed is followed); NaN where no water body is within R. A box window
+    instead jumped by dp/4 each time a particle crossed its edge, and the lowest particle's
+    bottom as the bed rose with the start-up's acoustic breathing (0.1 h at h/dp = 8)."""
 
-    def __init__(self, spec: Any, m: SphModel, swl: float, writer: ResultWriter | None) -> None:
+    def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup, swl: float,
+                 writer: ResultWriter | None) -> None:  # fmt: skip
+        self.setup = setup
         self.x = np.asarray(spec.x, dtype=float)
-        self.half = m.params.h if spec.width is None else 0.5 * spec.width
+        self.half = 2.0 * m.params.h if spec.width is None else 0.5 * spec.width
         self.swl = swl
         self.t, self.eta = [], []
         self.ts = None
@@ -129,17 +135,33 @@ class SphGaugeRecorder(GaugeRecorder):
     def sample(self, s: Any, t: float, step: int) -> None:
         m: SphModel = s
         body = _body(m)
+        R = self.half
         eta = np.full(self.x.size, np.nan)
         for g, xg in enumerate(self.x):
-            sel = body & (np.abs(m.fx - xg) < self.half)
+            sel = body & (np.abs(m.fx - xg) < R)
             if sel.any():
-                bed = float(m.fy[sel].min()) - 0.5 * m.params.dp
-                column = float(m.fm[sel].sum()) / (m.params.rho0 * 2.0 * self.half)
-                eta[g] = bed + column - self.swl
+                w = (1.0 + np.cos(np.pi * (m.fx[sel] - xg) / R)) / (2.0 * R)
+                bed = _bed_at(_corners(m, self.setup), float(xg), float(m.fy[sel].min()))
+                eta[g] = bed + float(np.sum(m.fm[sel] * w)) / m.params.rho0 - self.swl
         self.t.append(t)
         self.eta.append(eta)
         if self.ts is not None:
             self.ts.append(step, t, eta)
+
+
+def _bed_at(corners: np.ndarray, x: float, water_bottom: float) -> float:
+    """The top of the highest element at abscissa ``x`` (m) that lies below ``water_bottom``
+    (the lowest water particle there, m) plus a spacing's tolerance; -inf if none."""
+    best = -math.inf
+    for c in corners:
+        ys = []
+        for j in range(4):
+            (x0, y0), (x1, y1) = c[j], c[(j + 1) % 4]
+            if (x0 - x) * (x1 - x) <= 0 and x0 != x1:
+                ys.append(y0 + (y1 - y0) * (x - x0) / (x1 - x0))
+        if ys and max(ys) <= water_bottom + 1e-9 and max(ys) > best:
+            best = max(ys)
+    return best
 
 
 def wall_particle_forces(m: SphModel) -> tuple[np.ndarray, np.ndarray]:
@@ -346,7 +368,7 @@ def _recorders(
     for spec in o.runup:
         recs[f"runup/{spec.name}"] = SphRunupRecorder(spec, m, setup, writer)
     if o.gauges is not None:
-        recs["gauges"] = SphGaugeRecorder(o.gauges, m, setup.still_water_level, writer)
+        recs["gauges"] = SphGaugeRecorder(o.gauges, m, setup, setup.still_water_level, writer)
     for w in o.walls:
         recs[f"walls/{w.element}"] = SphWallRecorder(w, m, setup, si, writer)
     if o.energy:
