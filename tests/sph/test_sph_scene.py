@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 import tsunami2d
 
-G = 9.81
+G = 9.80665  # the scenes name no gravity: standard gravity
 EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "dam_break_sph.json"
 
 
@@ -92,7 +92,15 @@ def test_still_tank_through_simulate(tmp_path: pathlib.Path) -> None:
     assert abs(eta).max() < 0.5 * 0.025
     assert s.recorders["energy"]["max_balance_error_fraction"] < 1e-4
     assert s.recorders["runup/r"]["max_elevation"] < 0.025
-    assert r.frames is not None
+    assert r.frames is not None and r.frames.sph_position is not None
+    assert r.frames.sph_position.shape[1:] == (800, 2)
+    assert r.frames.sph_pressure is not None and r.frames.sph_pressure.shape[1] == 800
+    # Hydrostatic at t = 0: the deepest particle (dp/2 above the bed) at rho0 g (H - dp/2).
+    assert abs(float(r.frames.sph_pressure[0].max()) / (1000 * G * (0.5 - 0.0125)) - 1) < 1e-6
+    from tsunami2d.analysis.plot import plot_result
+
+    pngs = plot_result(r, tmp_path / "figures", n_snapshots=2)
+    assert any(p.name == "snapshots.png" for p in map(pathlib.Path, pngs))
 
 
 def test_dam_break_scene_hits_the_wall_when_the_experiment_does(tmp_path: pathlib.Path) -> None:

@@ -138,6 +138,10 @@ def _bounds(
     pos = frames.position[idx].reshape(-1, 2)
     xs.append(pos[:, 0])
     ys.append(pos[:, 1])
+    if frames.sph_position is not None:
+        sph = frames.sph_position[idx].reshape(-1, 2)
+        xs.append(sph[:, 0])
+        ys.append(sph[:, 1])
     if frames.element_corners is not None:
         corners = frames.element_corners[idx].reshape(-1, 2)
         xs.append(corners[:, 0])
@@ -214,6 +218,8 @@ def _snapshots(
                 zorder=2,
             )
             ax.add_collection(discs)
+        if frames.sph_position is not None:
+            _sph_particles(ax, frames, i, L, disp, last=i == idx[-1])
         ax.set_xlim(x0 * L, x1 * L)
         ax.set_ylim(y0 * L, y1 * L)
         ax.set_aspect("equal", adjustable="box")
@@ -235,6 +241,24 @@ def _snapshots(
     if handles:
         axes[0].legend(handles=handles, loc="upper right", fontsize=7, ncol=len(handles))
     return fig
+
+
+def _sph_particles(ax: Axes, frames: Frames, i: int, L: float, disp: _Display,
+                   last: bool) -> None:  # fmt: skip
+    """SPH water of frame ``i`` as points coloured by speed (one scale for every snapshot),
+    with a colour bar under the last panel."""
+    assert frames.sph_position is not None
+    pos = frames.sph_position[i] * L
+    vel = frames.sph_velocity
+    speed = np.hypot(vel[i][:, 0], vel[i][:, 1]) * L if vel is not None else np.zeros(len(pos))
+    vmax = float(np.nanmax(np.hypot(vel[..., 0], vel[..., 1]))) * L if vel is not None else 1.0
+    # About one point per particle spacing across the panel (10 in wide, 72 points per inch).
+    size = max(0.5, (720.0 / max(np.sqrt(len(pos)) * 2.0, 1.0)) ** 2 * 0.05)
+    sc = ax.scatter(pos[:, 0], pos[:, 1], c=speed, s=size, cmap="viridis", vmin=0.0,
+                    vmax=max(vmax, 1e-12), linewidths=0, zorder=2)  # fmt: skip
+    if last:
+        ax.figure.colorbar(sc, ax=ax, orientation="horizontal", fraction=0.05, pad=0.25,
+                           label=f"SPH water speed ({disp.length_unit}/s)")  # fmt: skip
 
 
 # -- time series ---------------------------------------------------------------------------

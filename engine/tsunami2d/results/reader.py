@@ -354,18 +354,26 @@ class Energy(_InUnits):
 class Frames(_InUnits):
     """Snapshots: ``time`` (nf,) s, ``step`` (nf,), disc ``position`` (nf, n_discs, 2) m,
     ``velocity`` (nf, n_discs, 2) m/s or None, ``element_corners`` (nf, n_elements, 4, 2) m
-    or None; ft and ft/s after ``in_units("US")``."""
+    or None; SPH water (None without): ``sph_position`` (nf, n_sph, 2) m, ``sph_velocity``
+    (nf, n_sph, 2) m/s, ``sph_pressure`` (nf, n_sph) Pa; ft, ft/s and psf after
+    ``in_units("US")``."""
 
     _DIMS: ClassVar[dict[str, str]] = {
         "position": "length",
         "velocity": "velocity",
         "element_corners": "length",
+        "sph_position": "length",
+        "sph_velocity": "velocity",
+        "sph_pressure": "stress",
     }
     time: np.ndarray
     step: np.ndarray
     position: np.ndarray
     velocity: np.ndarray | None
     element_corners: np.ndarray | None
+    sph_position: np.ndarray | None = dataclasses.field(default=None, kw_only=True)
+    sph_velocity: np.ndarray | None = dataclasses.field(default=None, kw_only=True)
+    sph_pressure: np.ndarray | None = dataclasses.field(default=None, kw_only=True)
     unit_system: str = dataclasses.field(default="SI", kw_only=True)
     scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
@@ -682,11 +690,15 @@ def _read_frames(f: h5py.File) -> Frames | None:
     particles = _subgroup(f, "particles")
     discs = _subgroup(particles, "discs")
     elements = _subgroup(particles, "elements")
+    sph = _subgroup(particles, "sph")
     got = _aligned(
         {
             "position": _read_series(discs, "position"),
             "velocity": _read_series(discs, "velocity"),
             "corners": _read_series(elements, "corners"),
+            "sph_position": _read_series(sph, "position"),
+            "sph_velocity": _read_series(sph, "velocity"),
+            "sph_pressure": _read_series(sph, "pressure"),
         }
     )
     if got is None:
@@ -708,6 +720,9 @@ def _read_frames(f: h5py.File) -> Frames | None:
         position=position,
         velocity=matching("velocity"),
         element_corners=matching("corners"),
+        sph_position=matching("sph_position"),
+        sph_velocity=matching("sph_velocity"),
+        sph_pressure=matching("sph_pressure"),
     )
 
 
