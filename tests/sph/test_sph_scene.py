@@ -8,6 +8,7 @@ import math
 import pathlib
 from typing import Any
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
@@ -132,3 +133,19 @@ def test_a_piston_pushes_sph_water_and_the_books_count_its_work() -> None:
     energy = s.recorders["energy"]
     assert energy["max_balance_error_fraction"] < 0.01
     assert energy["final_total"] > energy["initial_total"]  # the piston put work in
+
+
+def test_a_deep_tank_sloshes_at_the_linear_period(tmp_path: pathlib.Path) -> None:
+    """First-mode sloshing of a closed tank, h/L = 0.5 (reference: linear theory,
+    omega^2 = g k tanh(k h), k = pi/L: T = 1.1820 s for L = 1 m). Released from the mode's shape
+    (amplitude 4 % of h, linear enough), run 3.5 periods: at H/dp = 20 the period is within 2 %
+    (the issue's tolerance at H/dp = 40; measured +0.08 % at 20, docs/sph.md)."""
+    from tsunami2d.analysis import validation_sph as V
+
+    out = tmp_path / "slosh.h5"
+    s = tsunami2d.simulate(V.sloshing_scene(0.5, 20), out=out)
+    assert s.status == "complete"
+    r = tsunami2d.open_result(out)
+    period = V.sloshing_period(np.asarray(r.gauges.time), np.asarray(r.gauges.elevation))
+    reference = V.linear_sloshing_period(1.0, 0.5)
+    assert abs(period / reference - 1.0) < 0.02, period / reference

@@ -149,3 +149,65 @@ def run_dam_break(
         model.advance_to(k * dtau * ts)
         sample()
     return {k: np.asarray(v) for k, v in out.items()}
+
+
+# -- sloshing -----------------------------------------------------------------------------------
+def linear_sloshing_period(length: float, depth: float, g: float = 9.80665) -> float:
+    """First-mode period (s) of a closed tank ``length`` long filled ``depth`` deep (m), linear
+    theory: omega^2 = g k tanh(k h), k = pi / L (e.g. Faltinsen & Timokha 2009, Sloshing)."""
+    k = math.pi / length
+    return 2.0 * math.pi / math.sqrt(g * k * math.tanh(k * depth))
+
+
+def sloshing_scene(
+    depth_over_length: float = 0.5,
+    h_over_dp: int = 20,
+    amplitude: float = 0.04,
+    length: float = 1.0,
+    periods: float = 3.5,
+) -> dict[str, object]:
+    """A scene: SPH water at rest in a closed tank, its surface in the first mode's shape
+    h + a cos(pi x / L) (``amplitude`` a over the depth h), released at t = 0; gauges near the
+    walls (2h in). Runs ``periods`` linear periods."""
+    h = depth_over_length * length
+    dp = h / h_over_dp
+    a = amplitude * h
+    n = 40
+    top = [(length * (1 - i / n), h + a * math.cos(math.pi * (1 - i / n))) for i in range(n + 1)]
+    wall = 6 * dp
+    tall = 2.0 * h
+    return {
+        "name": "sloshing",
+        "materials": {"water": {"density": 1000.0},
+                      "wall": {"density": 2600.0, "normal_stiffness": 1e9}},
+        "bodies": [{"name": "water", "material": "water", "role": "water", "model": "sph",
+                    "sph": {"spacing": dp, "viscosity": 0.01},
+                    "fill": {"polygon": [(0.0, 0.0), (length, 0.0), *top]}}],
+        "elements": [
+            {"name": "bed", "material": "wall",
+             "corners": [[-wall, -wall], [length + wall, -wall], [length + wall, 0], [-wall, 0]]},
+            {"name": "left", "material": "wall",
+             "corners": [[-wall, 0], [0, 0], [0, tall], [-wall, tall]]},
+            {"name": "right", "material": "wall",
+             "corners": [[length, 0], [length + wall, 0], [length + wall, tall], [length, tall]]},
+        ],
+        "run": {"duration": periods * linear_sloshing_period(length, h)},
+        "outputs": {"sample_interval": 0.005,
+                    "gauges": {"x": [4 * dp, length - 4 * dp]}},
+    }  # fmt: skip
+
+
+def sloshing_period(time: np.ndarray, elevation: np.ndarray) -> float:
+    """Period (s) from the zero crossings, up and down, of the left gauge's elevation minus the
+    right one's (the first mode is antisymmetric: the difference doubles it and cancels the even
+    modes): twice the mean time between crossings, interpolated linearly; NaN if fewer than
+    two. Up-crossings alone are biased at finite amplitude (crest and trough differ): in the
+    deep tank at H/dp = 20 they gave one interval 3 % short where the down-crossings were 1 %
+    long."""
+    d = elevation[:, 0] - elevation[:, 1]
+    d = d - float(np.mean(d))
+    k = np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)
+    if k.size < 2:
+        return math.nan
+    t = time[k] + (time[k + 1] - time[k]) * (-d[k]) / (d[k + 1] - d[k])
+    return 2.0 * float(np.mean(np.diff(t)))
