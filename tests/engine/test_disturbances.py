@@ -350,3 +350,23 @@ def test_body_with_fixed_acceleration_pushes_what_it_touches(tmp_path: pathlib.P
     e = r.energy
     books = e.kinetic + e.potential + e.elastic + e.dissipated - e.input
     assert np.max(np.abs(books - books[0])) < 0.01 * max(e.input.max(), 1e-9)
+
+
+def test_an_element_at_rest_after_its_displacement_table_ends() -> None:
+    """Beyond its last row the step loop holds a table's last row: the element stays where
+    the table left it, so its velocity there must be zero (reference: rest). A push whose table
+    ends mid-motion (the celerity channel's cosine ramp) kept its last segment's slope as the
+    velocity before."""
+    from tsunami2d.analysis import validation as V
+    from tsunami2d.setup.kinematics import build_kinematics
+
+    si = to_si(parse_scene(V.celerity_channel(length_over_depth=10, gauges=(2.0, 8.0))))
+    names = [e.name for e in si.elements]
+    centres = np.array([np.mean(e.corners, axis=0) for e in si.elements])
+    kin = build_kinematics(si, names, [e.role for e in si.elements], centres)
+    assert kin is not None
+    tab = kin.table[kin.start[0] : kin.start[1]]
+    end = float(np.asarray(si.disturbances[0].table)[-1, 0])
+    after = tab[tab[:, 0] > end]
+    assert after.size and np.all(after[:, 4:6] == 0.0)
+    assert np.all(after[:, 1] == tab[tab[:, 0] <= end][-1, 1])  # held where it ended

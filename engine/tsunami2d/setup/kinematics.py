@@ -69,6 +69,19 @@ def history(rows: F64, quantity: str) -> tuple[F64, F64, F64, F64, F64]:
     return fine, disp[0], disp[1], vel[0], vel[1]
 
 
+def _held_after(t: F64, dx: F64, dy: F64, vx: F64, vy: F64) -> tuple[F64, F64, F64, F64, F64]:
+    """The history with a row just after its last one, at rest where it ended: beyond a table
+    the step loop holds its last row, so the element stays put, and its velocity must be zero
+    too. Without it, a displacement table that ends mid-motion kept its last segment's slope
+    as the element's velocity for the rest of the run (0.0058 m/s for a cosine push),
+    while the element did not move."""
+    if vx[-1] == 0.0 and vy[-1] == 0.0:
+        return t, dx, dy, vx, vy
+    eps = max(1e-9 * float(t[-1] - t[0]), 8.0 * float(np.spacing(abs(t[-1]))))
+    return (np.append(t, t[-1] + eps), np.append(dx, dx[-1]), np.append(dy, dy[-1]),
+            np.append(vx, 0.0), np.append(vy, 0.0))  # fmt: skip
+
+
 @dataclass
 class Kinematics:
     """Element motion tables (see the module docstring) and base shaking, SI."""
@@ -115,6 +128,7 @@ def build_kinematics(scene: Scene, element_names: list[str], roles: list[str],
         elif isinstance(d, Motion):
             assert d.table is not None
             t, dx, dy, vx, vy = history(np.asarray(d.table, dtype=float), d.quantity)
+            t, dx, dy, vx, vy = _held_after(t, dx, dy, vx, vy)
             zero = np.zeros_like(t)
             for n in d.elements:
                 sources.setdefault(element_names.index(n), []).append(
