@@ -1,7 +1,8 @@
 """Cell-sorted particles and Verlet neighbour lists (CSR), deterministic gather formulation.
 
-On each rebuild the particles are counting-sorted by cell (cell size = list radius 2h + skin,
-so the 3x3 block of cells around a particle holds every neighbour within the list radius) and
+On each rebuild the particles are counting-sorted by cell (cell size = list radius 2h + skin
+divided by `reach`, so the (2 reach + 1)^2 block of cells around a particle holds every
+neighbour within the list radius; the model uses reach = 2: 6.25 rl^2 searched, not 9) and
 the caller permutes its arrays with the returned order, so that the neighbour gathers of
 consecutive particles touch nearby memory. Each particle then gets its own list (start/count
 in CSR form) of the particles of another (or the same) set within the list radius, in a fixed
@@ -47,8 +48,8 @@ def cell_order(x, y, ox, oy, inv_cs, nx, ny):  # type: ignore[no-untyped-def]
 
 
 @jit(parallel=True, fastmath=True)
-def _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, counts):  # type: ignore[no-untyped-def]
-    # the 3 cells of a row are contiguous in the sorted order: one range per row, a
+def _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, reach, counts):  # type: ignore[no-untyped-def]
+    # the 2 reach + 1 cells of a row are contiguous in the sorted order: one range per row, a
     # branch-free count
     for i in prange(xi.shape[0]):
         ix = min(max(int((xi[i] - ox) * inv_cs), 0), nx - 1)
@@ -56,9 +57,9 @@ def _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, counts): 
         x = xi[i]
         y = yi[i]
         k = 0
-        for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
-            j0 = start_j[cy * nx + max(ix - 1, 0)]
-            j1 = start_j[cy * nx + min(ix + 2, nx)]
+        for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny)):
+            j0 = start_j[cy * nx + max(ix - reach, 0)]
+            j1 = start_j[cy * nx + min(ix + reach + 1, nx)]
             for j in range(j0, j1):
                 dx = x - xj[j]
                 dy = y - yj[j]
@@ -69,7 +70,7 @@ def _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, counts): 
 
 
 @jit(parallel=True)
-def _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, start, nbr):  # type: ignore[no-untyped-def]
+def _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, reach, start, nbr):  # type: ignore[no-untyped-def]
     for i in prange(xi.shape[0]):
         ix = min(max(int((xi[i] - ox) * inv_cs), 0), nx - 1)
         iy = min(max(int((yi[i] - oy) * inv_cs), 0), ny - 1)
@@ -77,9 +78,9 @@ def _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, start, nbr
         y = yi[i]
         k = np.int64(start[i])
         end = np.int64(start[i + 1])
-        for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
-            j0 = start_j[cy * nx + max(ix - 1, 0)]
-            j1 = start_j[cy * nx + min(ix + 2, nx)]
+        for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny)):
+            j0 = start_j[cy * nx + max(ix - reach, 0)]
+            j1 = start_j[cy * nx + min(ix + reach + 1, nx)]
             for j in range(j0, j1):
                 dx = x - xj[j]
                 dy = y - yj[j]
@@ -92,16 +93,17 @@ def _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, start, nbr
 
 
 @jit()
-def pair_list(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl, same):  # type: ignore[no-untyped-def]
+def pair_list(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl, same, reach=1):  # type: ignore[no-untyped-def]
     """CSR list of the particles j (cell-sorted, cell ranges start_j) within rl of each i.
 
     Returns (start, nbr): the neighbours of i are nbr[start[i]:start[i+1]] (uint64, uint32). `same`
-    means the two sets are one and the same, and a particle is not its own neighbour.
+    means the two sets are one and the same, and a particle is not its own neighbour. `reach`:
+    cells searched on each side, the cell size being at least rl / reach.
     """
     n = xi.shape[0]
     counts = np.empty(n, dtype=np.int64)
     rl2 = rl * rl
-    _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, counts)
+    _count(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, reach, counts)
     # unsigned indices: numba then skips the negative-index wraparound test of every gather,
     # a branch per gather
     start = np.empty(n + 1, dtype=np.uint64)
@@ -109,7 +111,7 @@ def pair_list(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl, same):  # typ
     for i in range(n):
         start[i + 1] = start[i] + counts[i]
     nbr = np.empty(start[n], dtype=np.uint32)
-    _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, start, nbr)
+    _fill(xi, yi, xj, yj, start_j, ox, oy, inv_cs, nx, ny, rl2, same, reach, start, nbr)
     return start, nbr
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import prange
 
 from tsunami2d.core.jit import jit
@@ -147,115 +148,211 @@ def wall_extrapolate(  # type: ignore[no-untyped-def]
             wvisy[w] = wvy[w]
 
 
+@jit(parallel=True)
+def fluid_volumes(frho, fm, fvol):  # type: ignore[no-untyped-def]
+    """fvol = m / rho [m^2] of every fluid particle (the V_b that the pair pass gathers);
+    `integrate._update` keeps it current."""
+    for a in prange(frho.shape[0]):
+        fvol[a] = fm[a] / frho[a]
+
+
+@jit()
+def max_list_length(start):  # type: ignore[no-untyped-def]
+    """Longest list of a CSR list (the size of fluid_rates' gather buffers)."""
+    m = 0
+    for i in range(start.shape[0] - 1):
+        m = max(m, np.int64(start[i + 1] - start[i]))
+    return m
+
+
 @jit(parallel=True, error_model="numpy", fastmath=FAST)
 def fluid_rates(  # type: ignore[no-untyped-def]
-    fx, fy, fvx, fvy, frho, fm, wx, wy, wvx, wvy, wvisx, wvisy, wrho, wp, wm,
-    ff_start, ff_nbr, fw_start, fw_nbr, prm, drho, ax, ay, book, mumax, finv,
+    fx, fy, fvx, fvy, frho, fm, fvol, wx, wy, wvx, wvy, wvisx, wvisy, wrho, wp, wm, ff_start,
+    ff_nbr, fw_start, fw_nbr, prm, maxlen, nt, drho, ax, ay, book, mumax, rmax,
 ):  # fmt: skip
     """The fused pair pass: drho/dt [kg/m^3/s], acceleration [m/s^2] and power books [W].
 
-    mumax[a] = max_b |h v_ab . x_ab / (r^2 + eta^2)| [m/s], for the viscous time-step limit;
-    finv: work array (n_fluid) for 1/rho. The inner loops are branch-free (pairs beyond the
-    support get F = 0); every particle runs the same code whatever the thread count, so the
-    results are bitwise independent of it.
+    fvol: the per-particle volume m/rho (current, `fluid_volumes`); maxlen:
+    max_list_length(ff_start); nt: the number of particle ranges (threads).
+    mumax[a] = max_b |h v_ab . x_ab / (r^2 + eta^2)| [m/s], for the viscous time-step limit.
+    rmax (nt, 4): per particle range, the largest |v|^2, |a|^2 and mumax, and 1.0 if some rate
+    or velocity is not finite (the maxima are exact and order-free: the time step does not
+    depend on the ranges).
+
+    Fluid-fluid pairs in two loops per particle: a gather of the neighbours' values (pair
+    differences) into contiguous buffers, then the pair arithmetic over the buffers, which
+    LLVM vectorises (8 lanes with AVX-512: the sqrt and the division per pair are the bound of
+    the scalar loop; LLVM does not emit gathers on this AMD CPU, so the indexed loop stayed
+    scalar). Five values per neighbour are gathered (x_ab, y_ab, v_ab . x_ab, V_b and
+    rho_a + rho_b); from the last, p_a + p_b = c0^2 (rho_a + rho_b - 2 rho0) (the linear EOS),
+    rho_a - rho_b = 2 rho_a - (rho_a + rho_b) and m_b = V_b rho_b. The loops are
+    branch-free (pairs beyond the support get F = 0); the constant factors of the sums (F's
+    normalisation, 1/rho_a, c0^2, h, alpha c0) are applied once per particle. The largest
+    viscous rate is taken on the bit patterns (int64) of the non-negative values, the same
+    maximum but a reduction that vectorises without nnan. The particles are split in one
+    contiguous range per thread (buffers allocated once per range); every particle's sums
+    run the same code in the same order whatever the split, so the results are bitwise
+    independent of the thread count.
     """
     h = prm[PRM_H]
     c0 = prm[PRM_C0]
-    rho0 = prm[PRM_RHO0]
     alpha = prm[PRM_ALPHA]
     delta = prm[PRM_DELTA]
     gx = prm[PRM_GX]
     gy = prm[PRM_GY]
     c2 = c0 * c0
+    rho0 = prm[PRM_RHO0]
+    rho02 = 2.0 * rho0
+    kgx = rho0 / c2 * gx  # rho_a^H - rho_b^H = rho0 g.x_ab / c0^2
+    kgy = rho0 / c2 * gy
     s2 = 4.0 * h * h
     eta2 = 0.01 * h * h
-    inv_h = 1.0 / h
+    half_inv_h = 0.5 / h
     fc = -5.0 * 7.0 / (4.0 * math.pi * h * h) / (h * h)  # F = fc (1 - q/2)^3 (kernel.py)
     kdiff = 2.0 * delta * h * c0
-    khyd = rho0 / c2
-    ac2 = 2.0 * alpha * c0  # Pi = -alpha c0 mu / rho_bar = -2 alpha c0 mu / (rho_a + rho_b)
+    ac2h = 2.0 * alpha * c0 * h  # Pi = -alpha c0 mu / rho_bar = -2 alpha c0 mu / (rho_a + rho_b)
     dp = prm[PRM_DP]
     inv_r0 = 1.0 / (REPULSION_RANGE * dp)
     krep = prm[PRM_REPULSION] * c2 / dp
     rtiny = 1e-9 * dp
     nf = fx.shape[0]
-    for a in prange(nf):
-        finv[a] = 1.0 / frho[a]
-    for a in prange(nf):
-        xa = fx[a]
-        ya = fy[a]
-        vxa = fvx[a]
-        vya = fvy[a]
-        ra = frho[a]
-        ia = finv[a]
-        pa = c2 * (ra - rho0)
-        cont = 0.0
-        diff = 0.0
-        apx = 0.0  # pressure, fluid-fluid
-        apy = 0.0
-        avx = 0.0  # viscous, fluid-fluid (kept apart for the book)
-        avy = 0.0
-        mu_m = 0.0
-        for k in range(ff_start[a], ff_start[a + 1]):
-            b = ff_nbr[k]
-            dx = xa - fx[b]
-            dy = ya - fy[b]
-            r2 = dx * dx + dy * dy
-            t = max(1.0 - 0.5 * math.sqrt(r2) * inv_h, 0.0)
-            fr = fc * t * t * t
-            dvx = vxa - fvx[b]
-            dvy = vya - fvy[b]
-            rb = frho[b]
-            ib = finv[b]
-            mfr = fm[b] * fr
-            vdx = dvx * dx + dvy * dy
-            inv_d = 1.0 / (r2 + eta2)
-            cont += mfr * ib * vdx
-            diff += mfr * ib * ((ra - rb) - khyd * (gx * dx + gy * dy)) * r2 * inv_d
-            cp = mfr * (pa + c2 * (rb - rho0)) * ia * ib
-            apx -= cp * dx
-            apy -= cp * dy
-            mu = h * min(vdx, 0.0) * inv_d * (1.0 if r2 < s2 else 0.0)
-            mu_m = max(mu_m, -mu)
-            cv = -mfr * ac2 * mu / (ra + rb)
-            avx -= cv * dx
-            avy -= cv * dy
-        cwall = 0.0
-        pm = 0.0
-        awx = 0.0
-        awy = 0.0
-        for k in range(fw_start[a], fw_start[a + 1]):
-            w = fw_nbr[k]
-            dx = xa - wx[w]
-            dy = ya - wy[w]
-            r2 = dx * dx + dy * dy
-            r = math.sqrt(r2)
-            t = max(1.0 - 0.5 * r * inv_h, 0.0)
-            fr = fc * t * t * t
-            rw = wrho[w]
-            mfr = wm[w] * fr
-            cwall += mfr / rw * ((vxa - wvx[w]) * dx + (vya - wvy[w]) * dy)
-            vdx = (vxa - wvisx[w]) * dx + (vya - wvisy[w]) * dy
-            mu = h * min(vdx, 0.0) / (r2 + eta2) * (1.0 if r2 < s2 else 0.0)
-            mu_m = max(mu_m, -mu)
-            cw = mfr * ((pa + wp[w]) * ia / rw - ac2 * mu / (ra + rw))
-            qr = max(1.0 - r * inv_r0, 0.0)
-            cw -= krep * qr * qr / (r + rtiny)  # short-range repulsion, r < 0.75 dp only
-            awx -= cw * dx
-            awy -= cw * dy
-            pm -= cw * (dx * wvx[w] + dy * wvy[w])
-        ma = fm[a]
-        ea = pa * ia * ia
-        dw = ra * cwall
-        d = ra * cont + kdiff * diff
-        drho[a] = d + dw
-        ax[a] = apx + avx + awx + gx
-        ay[a] = apy + avy + awy + gy
-        mumax[a] = mu_m
-        book[a, 0] = ma * (vxa * avx + vya * avy)
-        book[a, 1] = ma * ea * kdiff * diff
-        book[a, 2] = ma * (vxa * awx + vya * awy + ea * dw)
-        book[a, 3] = ma * pm
+    for c in prange(nt):
+        buf = np.empty((5, max(maxlen, 1)))
+        bdx = buf[0]  # x_ab
+        bdy = buf[1]
+        bvdx = buf[2]  # v_ab . x_ab
+        bvol = buf[3]  # V_b
+        brs = buf[4]  # rho_a + rho_b
+        mub = np.empty(max(maxlen, 1))  # max(-v_ab.x_ab, 0)/(r^2 + eta^2) (>= 0 or -0.0)
+        mui = mub.view(np.int64)
+        v2m = 0.0
+        a2m = 0.0
+        mum = 0.0
+        bad = 0.0
+        for a in range(c * nf // nt, (c + 1) * nf // nt):
+            xa = fx[a]
+            ya = fy[a]
+            vxa = fvx[a]
+            vya = fvy[a]
+            ra = frho[a]
+            pa = c2 * (ra - rho0)
+            ia = 1.0 / ra
+            ra2 = 2.0 * ra
+            k0 = ff_start[a]
+            n = ff_start[a + 1] - k0
+            for j in range(n):
+                b = ff_nbr[k0 + j]
+                dx = xa - fx[b]
+                dy = ya - fy[b]
+                bdx[j] = dx
+                bdy[j] = dy
+                bvdx[j] = (vxa - fvx[b]) * dx + (vya - fvy[b]) * dy
+                bvol[j] = fvol[b]
+                brs[j] = ra + frho[b]
+            cont = 0.0
+            diff = 0.0
+            apx = 0.0  # pressure, fluid-fluid
+            apy = 0.0
+            avx = 0.0  # viscous, fluid-fluid (kept apart for the book)
+            avy = 0.0
+            for j in range(n):
+                dx = bdx[j]
+                dy = bdy[j]
+                r2 = dx * dx + dy * dy
+                t = max(1.0 - math.sqrt(r2) * half_inv_h, 0.0)
+                t3 = t * t * t  # F / fc
+                vdx = bvdx[j]
+                # one division for the two quotients 1/(r^2 + eta^2) and 1/(rho_a + rho_b)
+                rs = brs[j]
+                inv = 1.0 / ((r2 + eta2) * rs)
+                inv_d = rs * inv
+                tv = t3 * bvol[j]
+                cont += tv * vdx
+                # (rho_a - rho_b) - (rho_a^H - rho_b^H), rho_a - rho_b read as 2 rho_a - rs
+                diff += tv * ((ra2 - rs) - (kgx * dx + kgy * dy)) * r2 * inv_d
+                cp = tv * (rs - rho02)  # (p_a + p_b) / c0^2 (linear EOS)
+                apx += cp * dx
+                apy += cp * dy
+                mv = min(vdx, 0.0) * (1.0 if r2 < s2 else 0.0)  # (v_ab.x_ab)_- within 2h
+                mub[j] = -(mv * inv_d)  # mu_ab / h
+                cv = tv * (rs - ra) * mv * inv  # m_b = V_b rho_b
+                avx += cv * dx
+                avy += cv * dy
+            mi = 0  # the bits of +0.0
+            for j in range(n):
+                mi = max(mi, mui[j])
+            mui[0] = mi
+            mu_m = mub[0]
+            kp = -fc * ia * c2
+            apx *= kp
+            apy *= kp
+            kv = fc * ac2h
+            avx *= kv
+            avy *= kv
+            cont *= fc
+            diff *= fc
+            cwall = 0.0
+            pm = 0.0
+            awx = 0.0
+            awy = 0.0
+            for k in range(fw_start[a], fw_start[a + 1]):
+                w = fw_nbr[k]
+                dx = xa - wx[w]
+                dy = ya - wy[w]
+                r2 = dx * dx + dy * dy
+                r = math.sqrt(r2)
+                t = max(1.0 - r * half_inv_h, 0.0)
+                fr = fc * t * t * t
+                rw = wrho[w]
+                mfr = wm[w] * fr
+                wvxw = wvx[w]
+                wvyw = wvy[w]
+                # the four quotients by r^2 + eta^2, rho_a + rho_w, r + rtiny and rho_w from
+                # one division (the divider bounds this loop too)
+                q1 = (r2 + eta2) * (ra + rw)
+                q2 = (r + rtiny) * rw
+                iq = 1.0 / (q1 * q2)
+                iq1 = q2 * iq
+                iq2 = q1 * iq
+                irw = (r + rtiny) * iq2
+                cwall += mfr * irw * ((vxa - wvxw) * dx + (vya - wvyw) * dy)
+                vdx = (vxa - wvisx[w]) * dx + (vya - wvisy[w]) * dy
+                mv = min(vdx, 0.0) * (1.0 if r2 < s2 else 0.0)
+                mu = mv * (ra + rw) * iq1  # mu_ab / h
+                mu_m = max(mu_m, -mu)
+                cw = mfr * ((pa + wp[w]) * ia * irw - ac2h * mv * iq1)
+                qr = max(1.0 - r * inv_r0, 0.0)
+                cw -= krep * qr * qr * rw * iq2  # short-range repulsion, r < 0.75 dp only
+                awx -= cw * dx
+                awy -= cw * dy
+                pm -= cw * (dx * wvxw + dy * wvyw)
+            ma = fm[a]
+            ea = pa * ia * ia
+            dw = ra * cwall
+            kd = kdiff * diff
+            da = ra * cont + kd + dw
+            axa = apx + avx + awx + gx
+            aya = apy + avy + awy + gy
+            drho[a] = da
+            ax[a] = axa
+            ay[a] = aya
+            mua = h * mu_m
+            mumax[a] = mua
+            vv = vxa * vxa + vya * vya
+            aa = axa * axa + aya * aya
+            if not (aa < math.inf and vv < math.inf and da < math.inf and da > -math.inf):
+                bad = 1.0
+            v2m = max(v2m, vv)
+            a2m = max(a2m, aa)
+            mum = max(mum, mua)
+            book[a, 0] = ma * (vxa * avx + vya * avy)
+            book[a, 1] = ma * ea * kd
+            book[a, 2] = ma * (vxa * awx + vya * awy + ea * dw)
+            book[a, 3] = ma * pm
+        rmax[c, 0] = v2m
+        rmax[c, 1] = a2m
+        rmax[c, 2] = mum
+        rmax[c, 3] = bad
 
 
 @jit(parallel=True, error_model="numpy")

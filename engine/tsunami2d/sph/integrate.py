@@ -21,8 +21,14 @@ import numpy as np
 from numba import prange
 
 from tsunami2d.core.jit import jit
-from tsunami2d.sph.cells import max_displacement2
-from tsunami2d.sph.forces import PRM_C0, PRM_H, fluid_rates, wall_extrapolate
+from tsunami2d.sph.forces import (
+    PRM_C0,
+    PRM_H,
+    fluid_rates,
+    fluid_volumes,
+    max_list_length,
+    wall_extrapolate,
+)
 
 # ctl: control parameters of run_chunk
 CTL_CFL = 0
@@ -56,25 +62,40 @@ RC_NONFINITE = 4
 
 
 @jit(parallel=True)
-def _update(fx, fy, fvx, fvy, frho, fvx_m, fvy_m, frho_m, ax, ay, drho, dt, euler):  # type: ignore[no-untyped-def]
+def _update(  # type: ignore[no-untyped-def]
+    fx, fy, fvx, fvy, frho, fvx_m, fvy_m, frho_m, ax, ay, drho, dt, euler,
+    fm, fvol, fx0, fy0,
+):  # fmt: skip
+    """Verlet/Euler update of the fluid, the volumes fvol = m/rho at the new state, and the
+    largest squared displacement since the list build (returned; max is order-free, so the
+    result does not depend on the thread count)."""
     hdt2 = 0.5 * dt * dt
+    d2max = 0.0
     for i in prange(fx.shape[0]):
         vx = fvx[i]
         vy = fvy[i]
         r = frho[i]
-        fx[i] += dt * vx + hdt2 * ax[i]
-        fy[i] += dt * vy + hdt2 * ay[i]
+        x = fx[i] + (dt * vx + hdt2 * ax[i])
+        y = fy[i] + (dt * vy + hdt2 * ay[i])
+        fx[i] = x
+        fy[i] = y
         if euler:
             fvx[i] = vx + dt * ax[i]
             fvy[i] = vy + dt * ay[i]
-            frho[i] = r + dt * drho[i]
+            rn = r + dt * drho[i]
         else:
             fvx[i] = fvx_m[i] + 2.0 * dt * ax[i]
             fvy[i] = fvy_m[i] + 2.0 * dt * ay[i]
-            frho[i] = frho_m[i] + 2.0 * dt * drho[i]
+            rn = frho_m[i] + 2.0 * dt * drho[i]
+        frho[i] = rn
         fvx_m[i] = vx
         fvy_m[i] = vy
         frho_m[i] = r
+        fvol[i] = fm[i] / rn
+        ex = x - fx0[i]
+        ey = y - fy0[i]
+        d2max = max(d2max, ex * ex + ey * ey)
+    return d2max
 
 
 @jit()
@@ -118,12 +139,14 @@ def run_chunk(  # type: ignore[no-untyped-def]
     ay,
     book,
     mumax,
-    finv,
+    fvol,
+    nt,
 ):
     """Run steps in place until a stop condition; returns (steps done, RC_* reason code).
 
     fx0, fy0: fluid positions at the last list build; state: ST_* clock (updated);
-    books: BK_* cumulative energies (updated); drho..finv: work arrays of fluid_rates.
+    books: BK_* cumulative energies (updated); drho..fvol: work arrays of fluid_rates (fvol
+    recomputed here at entry); nt: the number of threads (fluid_rates' ranges).
     """
     h = prm[PRM_H]
     c0 = prm[PRM_C0]
@@ -135,6 +158,9 @@ def run_chunk(  # type: ignore[no-untyped-def]
     max_steps = int(ctl[CTL_MAX_STEPS])
     dt_min = ctl[CTL_DT_MIN]
     nf = fx.shape[0]
+    fluid_volumes(frho, fm, fvol)
+    maxlen = max_list_length(ff_start)
+    rmax = np.empty((nt, 4))
     n = 0
     while n < max_steps:
         if state[ST_T] >= t_end:
@@ -168,6 +194,7 @@ def run_chunk(  # type: ignore[no-untyped-def]
             fvy,
             frho,
             fm,
+            fvol,
             wx,
             wy,
             wvx,
@@ -182,28 +209,29 @@ def run_chunk(  # type: ignore[no-untyped-def]
             fw_start,
             fw_nbr,
             prm,
+            maxlen,
+            nt,
             drho,
             ax,
             ay,
             book,
             mumax,
-            finv,
+            rmax,
         )
         v2 = 0.0
         a2 = 0.0
         mu = 0.0
+        for c in range(nt):
+            if rmax[c, 3] != 0.0:
+                return n, RC_NONFINITE
+            v2 = max(v2, rmax[c, 0])
+            a2 = max(a2, rmax[c, 1])
+            mu = max(mu, rmax[c, 2])
         b0 = 0.0
         b1 = 0.0
         b2 = 0.0
         b3 = 0.0
-        for i in range(nf):
-            vv = fvx[i] * fvx[i] + fvy[i] * fvy[i]
-            aa = ax[i] * ax[i] + ay[i] * ay[i]
-            if not (aa < np.inf and vv < np.inf and drho[i] < np.inf and drho[i] > -np.inf):
-                return n, RC_NONFINITE
-            v2 = max(v2, vv)
-            a2 = max(a2, aa)
-            mu = max(mu, mumax[i])
+        for i in range(nf):  # serial: the sums' order does not depend on the thread count
             b0 += book[i, 0]
             b1 += book[i, 1]
             b2 += book[i, 2]
@@ -219,7 +247,10 @@ def run_chunk(  # type: ignore[no-untyped-def]
                 state[ST_DT] = dt
                 return n, RC_DT_MIN
         step = int(state[ST_STEP])
-        _update(fx, fy, fvx, fvy, frho, fvx_m, fvy_m, frho_m, ax, ay, drho, dt, step % every == 0)
+        d2 = _update(
+            fx, fy, fvx, fvy, frho, fvx_m, fvy_m, frho_m, ax, ay, drho, dt, step % every == 0,
+            fm, fvol, fx0, fy0,
+        )  # fmt: skip
         books[BK_VISC] -= b0 * dt
         books[BK_DIFF] -= b1 * dt
         books[BK_WALL] += b2 * dt
@@ -228,6 +259,6 @@ def run_chunk(  # type: ignore[no-untyped-def]
         state[ST_STEP] = step + 1
         state[ST_DT] = dt
         n += 1
-        if max_displacement2(fx, fy, fx0, fy0) > skin_half2:
+        if d2 > skin_half2:
             return n, RC_REBUILD
     return n, RC_STEPS

@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from tsunami2d.sph import cells, forces, integrate, walls
@@ -103,6 +104,8 @@ class SphModel:
     ax, ay, alpha) moves the quads rigidly; None means fixed quads.
     """
 
+    REACH = 2  # cells searched on each side by the list build (cells.pair_list)
+
     def __init__(
         self,
         params: SphParams,
@@ -165,7 +168,7 @@ class SphModel:
         self.ay = np.zeros(nf)
         self.book = np.zeros((nf, 4))
         self.mumax = np.zeros(nf)
-        self.finv = np.zeros(nf)
+        self.fvol = np.zeros(nf)  # m / rho (work array of the pair pass)
         self.n_rebuilds = 0
         self.run_seconds = 0.0
         self.particle_steps = 0
@@ -259,7 +262,9 @@ class SphModel:
         rl = 2.0 * p.h + self.skin
         allx = np.concatenate([self.fx, self.wx])
         ally = np.concatenate([self.fy, self.wy])
-        ox, oy, inv, nx, ny = cells.grid(allx, ally, rl)
+        # cells of rl / REACH: the block of (2 REACH + 1)^2 cells searched is (2 + 1/REACH)^2 rl^2
+        # (6.25 rl^2 for REACH = 2) instead of 9 rl^2 with cells of rl: fewer candidates
+        ox, oy, inv, nx, ny = cells.grid(allx, ally, rl / self.REACH)
         order, start_f = cells.cell_order(self.fx, self.fy, ox, oy, inv, nx, ny)
         for name in (
             "fx",
@@ -300,13 +305,13 @@ class SphModel:
             ):
                 setattr(self, name, getattr(self, name)[worder])
         self.ff_start, self.ff_nbr = cells.pair_list(
-            self.fx, self.fy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, True
+            self.fx, self.fy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, True, self.REACH
         )
         self.fw_start, self.fw_nbr = cells.pair_list(
-            self.fx, self.fy, self.wx, self.wy, start_w, ox, oy, inv, nx, ny, rl, False
+            self.fx, self.fy, self.wx, self.wy, start_w, ox, oy, inv, nx, ny, rl, False, self.REACH
         )
         self.wf_start, self.wf_nbr = cells.pair_list(
-            self.wx, self.wy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, False
+            self.wx, self.wy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, False, self.REACH
         )
         self.fx0 = self.fx.copy()
         self.fy0 = self.fy.copy()
@@ -340,7 +345,8 @@ class SphModel:
                 self.wrho, self.wvisx, self.wvisy,
                 self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.wf_start,
                 self.wf_nbr, self.prm, self._ctl(t_end, chunk), self.state, self.books,
-                self.drho, self.ax, self.ay, self.book, self.mumax, self.finv,
+                self.drho, self.ax, self.ay, self.book, self.mumax, self.fvol,
+                numba.get_num_threads(),
             )  # fmt: skip
             done += n
             self.particle_steps += n * self.n_fluid
@@ -428,11 +434,14 @@ class SphModel:
     def rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(drho/dt [kg/m^3/s], ax, ay [m/s^2]) of the fluid at the current state."""
         self._wall_pass()
+        nt = numba.get_num_threads()
+        forces.fluid_volumes(self.frho, self.fm, self.fvol)
         forces.fluid_rates(
-            self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wx, self.wy,
-            self.wvx, self.wvy, self.wvisx, self.wvisy, self.wrho, self.wp, self.wm,
-            self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.prm, self.drho,
-            self.ax, self.ay, self.book, self.mumax, self.finv,
+            self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fm, self.fvol,
+            self.wx, self.wy, self.wvx, self.wvy, self.wvisx, self.wvisy, self.wrho, self.wp,
+            self.wm, self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.prm,
+            forces.max_list_length(self.ff_start), nt, self.drho, self.ax, self.ay, self.book,
+            self.mumax, np.empty((nt, 4)),
         )  # fmt: skip
         return self.drho.copy(), self.ax.copy(), self.ay.copy()
 
