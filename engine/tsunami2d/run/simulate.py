@@ -22,16 +22,14 @@ import numpy as np
 from tsunami2d.core.errors import NumericalInstability
 from tsunami2d.core.progress import Progress
 from tsunami2d.core.threads import ThreadGovernor
-from tsunami2d.core.version import __version__
 from tsunami2d.dem.settle import turn_on
 from tsunami2d.dem.stepper import Stepper, warm_up
 from tsunami2d.dem.system import Model
 from tsunami2d.dem.watchdog import watchdog
 from tsunami2d.planning.terms import Plan, make_plan
-from tsunami2d.results.writer import ResultWriter
 from tsunami2d.run.events import Disturbance, build_events
 from tsunami2d.run.recorders import build_recorders
-from tsunami2d.run.summary import RunSummary
+from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene import parse_scene, to_si
 from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.kinematics import build_kinematics
@@ -118,14 +116,10 @@ def _analyse(
     domain = domain_box(si, model)
     writer = None
     if out is not None:
-        writer = ResultWriter(
-            out,
-            scene_json=user_scene.model_dump_json(by_alias=True),
-            units=user_scene.units,
-            engine_version=__version__,
-            plan=plan.as_dict(),
-            metadata={"dt": dt, "dt_critical": dtc, "n_discs": model.n_discs},
-        )
+        writer = open_writer(
+            out, user_scene, plan, {"dt": dt, "dt_critical": dtc, "n_discs": model.n_discs},
+            model.body_names, model.element_names,
+        )  # fmt: skip
         writer.write_static(
             "particles/discs",
             {
@@ -137,8 +131,6 @@ def _analyse(
             units={"radius": "m", "mass": "kg"},
             attrs={"role_names": ["water", "rock", "slide", "impactor"]},
         )
-        writer.write_strings("parameters", "body_names", model.body_names)
-        writer.write_strings("particles/elements", "names", model.element_names)
     warnings: list[str] = []
     status = "complete"
     try:

@@ -22,7 +22,6 @@ from tsunami2d.core.errors import NumericalInstability
 from tsunami2d.core.geometry import distance_to_segments
 from tsunami2d.core.progress import Progress
 from tsunami2d.core.threads import ThreadGovernor
-from tsunami2d.core.version import __version__
 from tsunami2d.planning.terms import Plan
 from tsunami2d.results.writer import ResultWriter
 from tsunami2d.run.recorders import (
@@ -32,14 +31,13 @@ from tsunami2d.run.recorders import (
     RunupRecorder,
     WallRecorder,
 )
-from tsunami2d.run.summary import RunSummary
+from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.kinematics import build_kinematics
 from tsunami2d.setup.materials import density, scene_gravity
 from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water
 from tsunami2d.setup.timestep import kinematic_speed
 from tsunami2d.sph import SphModel, SphParams, SphWatchdogError
-from tsunami2d.sph import forces as sph_forces
 
 #: A fluid particle is wet on an element within this many spacings of its surface.
 WET_SPACINGS = 1.5
@@ -164,18 +162,6 @@ def _bed_at(corners: np.ndarray, x: float, water_bottom: float) -> float:
     return best
 
 
-def wall_particle_forces(m: SphModel) -> tuple[np.ndarray, np.ndarray]:
-    """Force of the water on each wall particle now, (fx, fy) N/m."""
-    m._wall_pass()
-    fwx = np.zeros(m.n_wall)
-    fwy = np.zeros(m.n_wall)
-    sph_forces.wall_particle_forces(
-        m.wx, m.wy, m.wvisx, m.wvisy, m.wrho, m.wp, m.wm, m.fx, m.fy, m.fvx, m.fvy, m.frho,
-        m.fm, m.wf_start, m.wf_nbr, m.prm, fwx, fwy,
-    )  # fmt: skip
-    return fwx, fwy
-
-
 class SphWallRecorder(WallRecorder):
     """Wall forces of SPH water on one element: the pressure (and viscous) forces on its wall
     particles, instant at each sample, with the push per height bin of its face."""
@@ -192,7 +178,7 @@ class SphWallRecorder(WallRecorder):
 
     def sample(self, s: Any, t: float, step: int) -> None:
         m: SphModel = s
-        fwx, fwy = wall_particle_forces(m)
+        fwx, fwy = m.wall_forces()
         k = m.wq == self.e
         fx, fy = fwx[k], fwy[k]
         Fx, Fy = float(fx.sum()), float(fy.sum())
@@ -262,8 +248,7 @@ class SphFrameRecorder:
         self.count += 1
         if self.ts is None:
             return
-        inv = np.empty_like(m.fluid_id)
-        inv[m.fluid_id] = np.arange(m.n_fluid)
+        inv = m.initial_order()
         p = m.params
         self.ts[0].append(step, t, np.stack([m.fx[inv], m.fy[inv]], axis=1))
         self.ts[1].append(step, t, np.stack([m.fvx[inv], m.fvy[inv]], axis=1))
@@ -284,7 +269,7 @@ def warm_up_sph() -> float:
     m = SphModel.from_polygons(params, [[(0.0, 0.0), (0.4, 0.0), (0.4, 0.4), (0.0, 0.4)]], box)
     m.step(2)
     m.energies()
-    wall_particle_forces(m)
+    m.wall_forces()
     return time.perf_counter() - t0
 
 
@@ -311,20 +296,16 @@ def simulate_sph(
         t_compile = warm_up_sph()
         writer = None
         if out is not None:
-            writer = ResultWriter(
-                out, scene_json=user_scene.model_dump_json(by_alias=True),
-                units=user_scene.units, engine_version=__version__, plan=plan.as_dict(),
-                metadata={"n_discs": 0, "n_sph_particles": m.n_fluid,
-                          "sph_spacing": m.params.dp, "sound_speed": m.params.c0},
+            writer = open_writer(
+                out, user_scene, plan,
+                {"n_discs": 0, "n_sph_particles": m.n_fluid, "sph_spacing": m.params.dp,
+                 "sound_speed": m.params.c0},
+                [b.name for b in si.bodies], names,
             )  # fmt: skip
-            inv = np.empty_like(m.fluid_id)
-            inv[m.fluid_id] = np.arange(m.n_fluid)
             writer.write_static(
-                "particles/sph", {"mass": m.fm[inv]}, units={"mass": "kg/m"},
+                "particles/sph", {"mass": m.fm[m.initial_order()]}, units={"mass": "kg/m"},
                 attrs={"spacing": m.params.dp, "smoothing_length": m.params.h},
             )  # fmt: skip
-            writer.write_strings("parameters", "body_names", [b.name for b in si.bodies])
-            writer.write_strings("particles/elements", "names", names)
         recs, frames = _recorders(si, m, setup, writer)
         try:
             status = _dynamic(si, m, recs, frames, progress, should_stop, wall0)
@@ -396,7 +377,7 @@ def _dynamic(
     if frames is not None:
         frames.sample(m, 0.0, 0)
     k_sample, k_frame = 1, 1
-    last, recorded = 0.0, 0.0
+    last = 0.0
     while m.t < end - 1e-12:
         target = min(end, k_sample * sample, k_frame * frame)
         m.advance_to(target)
@@ -405,7 +386,6 @@ def _dynamic(
         while k_sample * sample <= t + 1e-12:
             k_sample += 1
         if due or t >= end - 1e-12:  # every sample, and the end as the disc runs record it
-            recorded = t
             for r in recs.values():
                 r.sample(m, t, m.n_steps)
         if k_frame * frame <= t + 1e-12:
@@ -419,5 +399,4 @@ def _dynamic(
             progress(Progress("dynamic", t, end, m.n_steps, now - wall0, min(1.0, t / end)))
         if should_stop is not None and should_stop():
             return "cancelled"
-    del recorded
     return "complete"

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
+
+from tsunami2d.core.version import __version__
+from tsunami2d.planning.terms import Plan
+from tsunami2d.results.writer import ResultWriter
+from tsunami2d.scene.schema import Scene
 
 
 @dataclass
@@ -31,3 +37,27 @@ class RunSummary:
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
+
+
+def open_writer(
+    out: str | os.PathLike[str],
+    user_scene: Scene,
+    plan: Plan,
+    metadata: dict[str, Any],
+    body_names: list[str],
+    element_names: list[str],
+) -> ResultWriter:
+    """The result file of a run, disc or SPH water, with what every run writes first: the
+    scene as written, its units, the engine version, the plan, ``metadata`` and the names of
+    the bodies and elements."""
+    writer = ResultWriter(
+        out,
+        scene_json=user_scene.model_dump_json(by_alias=True),
+        units=user_scene.units,
+        engine_version=__version__,
+        plan=plan.as_dict(),
+        metadata=metadata,
+    )
+    writer.write_strings("parameters", "body_names", body_names)
+    writer.write_strings("particles/elements", "names", element_names)
+    return writer

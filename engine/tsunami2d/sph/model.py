@@ -452,13 +452,9 @@ class SphModel:
             self.prm, self.wp, self.wrho, self.wvisx, self.wvisy,
         )  # fmt: skip
 
-    def quad_loads(self, point: tuple[float, float] | None = None) -> np.ndarray:
-        """Force of the water on each quad at the current state: (nq, 3) array of
-        Fx, Fy [N/m] and the moment [N m/m] about `point` (default: each quad's centre).
-
-        Minus the sum of the pair pressure (+ no-slip viscous) forces that the quad's wall
-        particles exert on the fluid, so fluid + walls conserve momentum.
-        """
+    def wall_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force of the water on each wall particle at the current state, (fx, fy) [N/m]:
+        minus the pair forces it exerts on the fluid (walls' pressure extrapolated first)."""
         self._wall_pass()
         fwx = np.zeros(self.n_wall)
         fwy = np.zeros(self.n_wall)
@@ -467,6 +463,16 @@ class SphModel:
             self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wf_start, self.wf_nbr,
             self.prm, fwx, fwy,
         )  # fmt: skip
+        return fwx, fwy
+
+    def quad_loads(self, point: tuple[float, float] | None = None) -> np.ndarray:
+        """Force of the water on each quad at the current state: (nq, 3) array of
+        Fx, Fy [N/m] and the moment [N m/m] about `point` (default: each quad's centre).
+
+        Minus the sum of the pair pressure (+ no-slip viscous) forces that the quad's wall
+        particles exert on the fluid, so fluid + walls conserve momentum.
+        """
+        fwx, fwy = self.wall_forces()
         if point is None:
             px = np.ascontiguousarray(self.kin[:, 0])
             py = np.ascontiguousarray(self.kin[:, 1])
@@ -509,8 +515,13 @@ class SphModel:
         ok = cnt >= min_neighbours
         return float(self.fx[ok].max()) if ok.any() else float("nan")
 
-    def positions_in_initial_order(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fluid (x, y) [m] in the order the particles were given."""
+    def initial_order(self) -> np.ndarray:
+        """Indices that put the (cell-sorted) fluid arrays back in the order given."""
         inv = np.empty_like(self.fluid_id)
         inv[self.fluid_id] = np.arange(self.n_fluid)
+        return inv
+
+    def positions_in_initial_order(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fluid (x, y) [m] in the order the particles were given."""
+        inv = self.initial_order()
         return self.fx[inv], self.fy[inv]
