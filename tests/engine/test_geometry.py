@@ -198,3 +198,17 @@ def test_overlap_orientation_independent_and_contained() -> None:
 def test_overlap_negative_tol_raises() -> None:
     with pytest.raises(ValueError, match="tol"):
         convex_polygons_overlap(UNIT_SQUARE, UNIT_SQUARE, tol=-1.0)
+
+
+def test_polygon_width_is_the_smallest_caliper_width() -> None:
+    """A 2 x 0.5 rectangle is 0.5 wide whichever way it is turned; a right triangle with legs
+    3 and 4 is 2.4 wide (its height over the hypotenuse, 3 x 4 / 5)."""
+    from tsunami2d.core.geometry import polygon_width
+
+    rect = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 0.5], [0.0, 0.5]])
+    c, s = np.cos(0.3), np.sin(0.3)
+    turned = rect @ np.array([[c, s], [-s, c]])
+    assert abs(polygon_width(rect) - 0.5) < 1e-12
+    assert abs(polygon_width(turned) - 0.5) < 1e-12
+    tri = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]])
+    assert abs(polygon_width(tri) - 2.4) < 1e-12

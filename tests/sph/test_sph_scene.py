@@ -62,6 +62,9 @@ def test_an_sph_scene_is_planned_and_estimated() -> None:
             {"kind": "base_acceleration", "table": [[0, 0, 0], [1, 1, 0]]}),
          "disturbances.0.kind"),
         (lambda s: s["bodies"][0]["sph"].update(spacing=float("nan")), "bodies.0.sph.spacing"),
+        # A bed 0.05 m thick under water of spacing 0.025 (support 2h = 0.1 m) would leak.
+        (lambda s: s["elements"][0].update(corners=[[-0.2, -0.05], [1.2, -0.05], [1.2, 0],
+                                                    [-0.2, 0]]), "elements.0.corners"),
     ],
 )  # fmt: skip
 def test_what_sph_water_cannot_do_is_refused_at_its_field(change: Any, where: str) -> None:

@@ -18,6 +18,8 @@ Contract
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -217,3 +219,20 @@ def top_edges(poly: FloatArray, level: float) -> list[tuple[int, float, float]]:
         if abs(a[1] - level) <= tol and abs(b[1] - level) <= tol and b[0] < a[0]:
             out.append((k, float(b[0]), float(a[0])))
     return out
+
+
+def polygon_width(corners: np.ndarray) -> float:
+    """Smallest width of a convex polygon (its corners in order): over its edges, the largest
+    distance of a corner from the edge's line (a convex polygon's minimum width is attained
+    perpendicular to one of its edges)."""
+    n = corners.shape[0]
+    best = math.inf
+    for k in range(n):
+        a, b = corners[k], corners[(k + 1) % n]
+        ex, ey = b - a
+        length = math.hypot(ex, ey)
+        if length == 0.0:
+            continue
+        d = np.abs((corners[:, 0] - a[0]) * ey - (corners[:, 1] - a[1]) * ex) / length
+        best = min(best, float(d.max()))
+    return best

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from tsunami2d.core.geometry import convex_polygons_overlap, orient_ccw, top_edges
+from tsunami2d.core.geometry import convex_polygons_overlap, orient_ccw, polygon_width, top_edges
 from tsunami2d.scene.schema import Scene
 
 
@@ -68,6 +68,22 @@ def _check_sph(scene: Scene, err: _Errors) -> None:
         err.add(("run", "time_step"),
                 "SPH water takes its time step from the CFL, force and viscous limits: set "
                 "run.time_step to \"auto\" (sph.cfl scales it)", scene.run.time_step)  # fmt: skip
+    if first is None:
+        return
+    # A wall of dummy particles thinner than the kernel support leaves the fluid beside it a
+    # partial wall, and particles sink into it (measured: a bed 1.25 dp thick let the still
+    # water of tsunami2d.analysis.validation.hydrostatic_basin sink 0.22 dp into it in 1 s).
+    support = 2.0 * first.smoothing_ratio * first.spacing
+    ft = "ft" if scene.units == "US" else "m"
+    for i, e in enumerate(scene.elements):
+        width = polygon_width(np.asarray(e.corners, dtype=float))
+        if width < support * (1.0 - 1e-9):
+            err.add(("elements", i, "corners"),
+                    f"element {e.name!r} is {width:.4g} {ft} thick, thinner than the SPH "
+                    f"kernel's support 2h = {support:.4g} {ft} (spacing {first.spacing:g} {ft}"
+                    f" x 2 x smoothing ratio {first.smoothing_ratio:g}): water would leak into "
+                    f"it; make it at least {support:.4g} {ft} thick, or lower sph.spacing to "
+                    f"{width / (2.0 * first.smoothing_ratio):.4g} {ft}", None)  # fmt: skip
 
 
 def check_scene(scene: Scene) -> Scene:
