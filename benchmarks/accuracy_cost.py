@@ -2,11 +2,13 @@
 
 Each point runs in its own process (so its peak memory is its own) one after another (never
 two at once on this 2-core machine), and records the error against the reference, wall time,
-discs, steps and peak resident memory. Writes docs/accuracy.md (tables, convergence order)
-and docs/accuracy_pareto.png (error against wall time).
+discs or SPH particles, steps and peak resident memory. Writes docs/accuracy_sweep.md (tables,
+observed convergence orders), docs/accuracy_sweep.json and docs/accuracy_pareto.png (error
+against wall time), which docs/accuracy.md summarises.
 
     python benchmarks/accuracy_cost.py            # the full sweep (about 15 min here)
     python benchmarks/accuracy_cost.py --quick    # one point per case, to check it runs
+    python benchmarks/accuracy_cost.py --only sph # the SPH points only (disc rows kept)
 """
 
 from __future__ import annotations
@@ -49,10 +51,27 @@ SWEEP: list[tuple[str, dict[str, Any]]] = [
     ("seed", {"radius_scale": 0.5}),
 ]
 
+# The same cases with SPH water (tsunami2d.analysis.validation's model="sph": the same
+# geometry and measurement), swept over the particle spacing; and SPH sloshing (disc water
+# does not slosh, docs/accuracy.md).
+SPH_SWEEP: list[tuple[str, dict[str, Any]]] = [
+    *[("dam_break", {"model": "sph", "width_over_dp": n}) for n in (10, 20, 40)],
+    *[("ritter", {"model": "sph", "depth_over_dp": n}) for n in (10, 20, 40)],
+    *[("hydrostatics", {"model": "sph", "depth_over_dp": n}) for n in (20, 40, 80)],
+    *[("celerity", {"model": "sph", "depth_over_dp": n}) for n in (10, 20)],
+    *[("sloshing", {"depth_over_length": r, "h_over_dp": n}) for r in (0.5, 0.1) for n in (20, 40)],
+]
+
+#: The resolution parameter of each case, for the observed order of convergence.
+RESOLUTION = {"width_over_radius", "depth_over_radius", "width_over_dp", "depth_over_dp",
+              "h_over_dp"}  # fmt: skip
+
 ERRORS = {
     "dam_break": "RMS of Z - Z_ref over Martin & Moyce's points (units of a)",
     "ritter": "|contour speed / Ritter - 1| + |dam depth / (4/9 h0) - 1|",
     "hydrostatics": "|thrust / (1/2 rho_b g h^2) - 1|",
+    "celerity": "|speed of the half-height point / simple-wave speed - 1|",
+    "sloshing": "|first-mode period / linear theory's - 1| (SPH only)",
     "seed": "none (no reference): run-up and cliff force reported",
 }
 
@@ -60,6 +79,7 @@ CHILD = r"""
 import json, math, resource, sys, time, pathlib, tempfile
 import tsunami2d
 from tsunami2d.analysis import validation as V
+from tsunami2d.analysis import validation_sph as VS
 case, kw = sys.argv[1], json.loads(sys.argv[2])
 out = pathlib.Path(tempfile.mkdtemp()) / "r.h5"
 if case == "seed":
@@ -70,13 +90,14 @@ if case == "seed":
     scene["outputs"].pop("frames", None)
 else:
     build = {"dam_break": V.dam_break, "ritter": V.ritter_reservoir,
-             "hydrostatics": V.hydrostatic_basin}[case]
+             "hydrostatics": V.hydrostatic_basin, "celerity": V.celerity_channel,
+             "sloshing": VS.sloshing_scene}[case]
     scene = build(**kw)
 t0 = time.perf_counter()
 s = tsunami2d.simulate(scene, out)
 wall = time.perf_counter() - t0
-row = {"n_discs": s.n_discs, "steps": s.steps + s.turn_on_steps, "wall": wall,
-       "compile": s.compile_time, "dt": s.dt}
+row = {"n_discs": s.n_discs, "n_sph": s.n_sph_particles, "steps": s.steps + s.turn_on_steps,
+       "wall": wall, "compile": s.compile_time, "dt": s.dt}
 if case == "seed":
     rec = s.recorders
     ru = [v for k2, v in rec.items() if k2.startswith("runup/")]
@@ -93,6 +114,15 @@ else:
         m = V.measure_ritter(res)
         row["error"] = abs(m.contour_speed_ratio - 1) + abs(m.dam_depth_ratio - 1)
         row["speed_ratio"], row["depth_ratio"] = m.contour_speed_ratio, m.dam_depth_ratio
+    elif case == "celerity":
+        m = V.measure_celerity(res)
+        row["error"] = abs(m.speed_ratio / m.reference_ratio - 1)
+        row["speed_ratio"], row["reference_ratio"] = m.speed_ratio, m.reference_ratio
+    elif case == "sloshing":
+        import numpy as np
+        T = VS.sloshing_period(np.asarray(res.gauges.time), np.asarray(res.gauges.elevation))
+        ref = VS.linear_sloshing_period(1.0, kw["depth_over_length"])
+        row["error"], row["period_ratio"] = abs(T / ref - 1), T / ref
     else:
         m = V.measure_hydrostatics(res)
         row["error"] = abs(m.thrust_ratio - 1)
@@ -144,21 +174,25 @@ def write_report(rows: list[dict[str, Any]]) -> None:
         if not sel:
             continue
         lines += ["", f"## {case}", "", f"Error: {what}.", ""]
-        lines.append("| parameters | discs | steps | wall s | peak MB | error | extra |")
-        lines.append("|---|---|---|---|---|---|---|")
+        lines.append(
+            "| parameters | discs | SPH particles | steps | wall s | peak MB | error | extra |"
+        )
+        lines.append("|---|---|---|---|---|---|---|---|")
         for r in sel:
             if "failed" in r:
-                lines.append(f"| {r['params']} | | | | | failed: {r['failed']} | |")
+                lines.append(f"| {r['params']} | | | | | | failed: {r['failed']} | |")
                 continue
             extra = {
                 k: round(v, 3)
                 for k, v in r.items()
                 if k in ("thrust_ratio", "profile_error", "speed_ratio", "depth_ratio",
-                         "runup_ft", "peak_wall_force_lbf_ft")
+                         "reference_ratio", "period_ratio", "runup_ft",
+                         "peak_wall_force_lbf_ft")
             }  # fmt: skip
             lines.append(
-                f"| {json.dumps(r['params'])} | {r['n_discs']} | {r['steps']} | "
-                f"{r['wall']:.1f} | {r['peak_rss_mb']:.0f} | {r['error']:.3f} | {extra} |"
+                f"| {json.dumps(r['params'])} | {r['n_discs']} | {r.get('n_sph', 0)} | "
+                f"{r['steps']} | {r['wall']:.1f} | {r['peak_rss_mb']:.0f} | {r['error']:.3f} "
+                f"| {extra} |"
             )
         key = {"dam_break": "width_over_radius", "ritter": "depth_over_radius",
                "hydrostatics": "depth_over_radius"}.get(case)  # fmt: skip
@@ -170,7 +204,18 @@ def write_report(rows: list[dict[str, Any]]) -> None:
                 and r["params"].get("sound_ratio") in (None, 30.0)
             ]  # fmt: skip
             slope = order_of_convergence(base, key)
-            lines += ["", f"Observed order of convergence in {key}: {slope:.2f}.", ""]
+            lines += ["", f"Disc water: observed order of convergence in {key}: {slope:.2f}.", ""]
+        for sph_key in ("width_over_dp", "depth_over_dp", "h_over_dp"):
+            groups: dict[str, list[dict[str, Any]]] = {}
+            for r in sel:
+                if "failed" not in r and sph_key in r["params"]:
+                    rest = {k: v for k, v in r["params"].items() if k != sph_key}
+                    groups.setdefault(json.dumps(rest), []).append(r)
+            for rest, grp in groups.items():
+                if len(grp) > 1:
+                    slope = order_of_convergence(grp, sph_key)
+                    lines += ["", f"SPH {rest}: observed order of convergence in {sph_key}: "
+                              f"{slope:.2f}.", ""]  # fmt: skip
     (DOCS / "accuracy_sweep.md").write_text("\n".join(lines) + "\n")
     try:
         import matplotlib
@@ -180,11 +225,13 @@ def write_report(rows: list[dict[str, Any]]) -> None:
     except ImportError:
         return
     fig, ax = plt.subplots(figsize=(6, 4))
-    for case in ("dam_break", "ritter", "hydrostatics"):
-        pts = [(r["wall"], r["error"]) for r in rows
-               if r["case"] == case and "failed" not in r and r["error"] > 0]  # fmt: skip
-        if pts:
-            ax.loglog(*zip(*pts, strict=True), "o", label=case)
+    for case in ("dam_break", "ritter", "hydrostatics", "celerity", "sloshing"):
+        for model, marker in (("discs", "o"), ("sph", "s")):
+            pts = [(r["wall"], r["error"]) for r in rows
+                   if r["case"] == case and "failed" not in r and r["error"] > 0
+                   and (model == "sph") == (r.get("n_sph", 0) > 0)]  # fmt: skip
+            if pts:
+                ax.loglog(*zip(*pts, strict=True), marker, label=f"{case}, {model}")
     ax.set_xlabel("wall time, s")
     ax.set_ylabel("error (see docs/accuracy.md)")
     ax.legend()
@@ -196,16 +243,25 @@ def write_report(rows: list[dict[str, Any]]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one point per case")
+    ap.add_argument("--only", choices=["discs", "sph"], default=None,
+                    help="run one water model's points; the other's rows are kept from "
+                    "docs/accuracy_sweep.json")  # fmt: skip
     args = ap.parse_args()
-    sweep = SWEEP
+    sweep = {"discs": SWEEP, "sph": SPH_SWEEP}.get(args.only, SWEEP + SPH_SWEEP)
     if args.quick:
         seen: set[str] = set()
-        sweep = [p for p in SWEEP if not (p[0] in seen or seen.add(p[0]))]  # type: ignore[func-returns-value]
+        sweep = [p for p in sweep if not (p[0] in seen or seen.add(p[0]))]  # type: ignore[func-returns-value]
     rows = []
     for case, kw in sweep:
         row = run_point(case, kw)
         rows.append(row)
         print(json.dumps(row), flush=True)
+    if args.only:
+        old_path = DOCS / "accuracy_sweep.json"
+        kept = json.loads(old_path.read_text()) if old_path.exists() else []
+        is_sph = args.only == "sph"
+        kept = [r for r in kept if (r.get("n_sph", 0) > 0 or r["case"] == "sloshing") != is_sph]
+        rows = kept + rows
     (DOCS / "accuracy_sweep.json").write_text(json.dumps(rows, indent=1))
     write_report(rows)
 

@@ -56,6 +56,65 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
     return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
 
+def _as_sph(scene: dict[str, Any], spacing: float) -> dict[str, Any]:
+    """The same case with SPH water of particle spacing ``spacing`` (m): the water body keeps
+    its polygon; what only disc water needs goes (holding and releasing it: SPH water starts
+    hydrostatic at t = 0 with no turn-on; disc damping; the disc time-step factor; the
+    water's contact stiffness). The walls keep their material (their density is used)."""
+    body = scene["bodies"][0]
+    body.pop("hold_during_turn_on", None)
+    body["model"] = "sph"
+    body["sph"] = {"spacing": spacing}
+    body["fill"] = {"polygon": body["fill"]["polygon"]}
+    scene["materials"]["water"] = {"density": WATER_DENSITY}
+    scene["disturbances"] = [d for d in scene.get("disturbances", []) if d["kind"] != "release"]
+    # Walls at least as thick as the dummy-particle shell (5 dp at h = 2 dp), thickened away
+    # from the water; the disc cases' boxes are axis-aligned. A side wall reaches down
+    # through the bed, which stops at its face: the dummy particles that push the water in
+    # the corner then belong to the wall, whose recorded thrust is all of the push (a bed
+    # running under the wall takes 3.7 % of it at H/dp = 20, docs/sph.md).
+    wx0, wy0 = np.min(body["fill"]["polygon"], axis=0)
+    t = 5.0 * spacing
+    boxes = [[*np.min(e["corners"], axis=0), *np.max(e["corners"], axis=0)]
+             for e in scene["elements"]]  # fmt: skip
+    beds = [b for b in boxes if b[3] <= wy0]
+    bottom = min([b[3] - t for b in beds] + [b[1] for b in beds])
+    for b in boxes:
+        if b in beds:
+            b[1] = min(b[1], b[3] - t)
+        elif b[2] <= wx0:  # left of the water
+            b[0], b[1] = min(b[0], b[2] - t), bottom
+            for bed in beds:
+                bed[0] = max(bed[0], b[2])
+        else:  # right of it
+            b[2], b[1] = max(b[2], b[0] + t), bottom
+            for bed in beds:
+                bed[2] = min(bed[2], b[0])
+    for e, b in zip(scene["elements"], boxes, strict=True):
+        e["corners"] = _box(*(float(v) for v in b))
+    scene.pop("damping", None)
+    for key in ("turn_on", "safety_factor"):
+        scene["run"].pop(key, None)
+    return scene
+
+
+def _particles(res: Result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(frame positions (frames, n, 2) m, radius (n,) m, mass (n,) kg) of the water, for disc
+    or SPH water alike: an SPH particle counts as a disc of its area dp^2 (r = dp / sqrt(pi))
+    and mass rho0 dp^2 per unit thickness, so that the measurements below read both."""
+    assert res.frames is not None
+    body = res.scene["bodies"][0]
+    if body.get("model") == "sph":
+        pos = np.asarray(res.frames.sph_position)
+        dp = float(body["sph"]["spacing"])
+        n = pos.shape[1]
+        rho = float(res.scene["materials"][body["material"]]["density"])
+        thickness = float(res.scene.get("thickness", 1.0))
+        return pos, np.full(n, dp / math.sqrt(math.pi)), np.full(n, rho * dp * dp * thickness)
+    assert res.disc_radius is not None and res.disc_mass is not None
+    return np.asarray(res.frames.position), np.asarray(res.disc_radius), np.asarray(res.disc_mass)
+
+
 # --- hydrostatics -------------------------------------------------------------------------
 
 
@@ -70,14 +129,17 @@ def hydrostatic_basin(
     seed: int = 0,
     safety_factor: float = 0.2,
     bins: int = 8,
+    model: str = "discs",
+    depth_over_dp: float = 40.0,
 ) -> dict[str, Any]:
     """A basin ``depth`` (m, as filled) deep against a wall, settled and then sampled for 1 s.
     The defaults are the fill that met the 10 % aim (docs/accuracy.md): polydisperse p = 0.4,
-    h / r = 15, numerical sound speed 30 sqrt(g h)."""
+    h / r = 15, numerical sound speed 30 sqrt(g h). ``model="sph"``: SPH water, spacing
+    depth / ``depth_over_dp``, hydrostatic from t = 0."""
     r = depth / depth_over_radius
     w = width_over_depth * depth
     h = depth
-    return {
+    scene = {
         "name": "hydrostatic_basin",
         "materials": _materials(r, depth, sound_ratio),
         "bodies": [{"name": "water", "material": "water", "role": "water",
@@ -97,6 +159,7 @@ def hydrostatic_basin(
                                "pressure_bins": bins}],
                     "frames": {"interval": 1.0, "velocity": False}},
     }  # fmt: skip
+    return _as_sph(scene, depth / depth_over_dp) if model == "sph" else scene
 
 
 @dataclass
@@ -118,11 +181,10 @@ def measure_hydrostatics(res: Result) -> Hydrostatics:
     whatever the packing fraction of the discs, so the ratio isolates how much of that weight
     the discs turn sideways (a fluid: all of it, K = 1).
     """
-    assert res.frames is not None and res.disc_mass is not None
     scene = res.scene
     w = float(scene["bodies"][0]["fill"]["polygon"][1][0])
-    pos = res.frames.position[-1]
-    m = res.disc_mass
+    frames, radius, m = _particles(res)
+    pos = frames[-1]
     yc = float(np.sum(m * pos[:, 1]) / m.sum())
     h = 2.0 * yc
     rho_b = float(m.sum()) / (w * h * float(scene.get("thickness", 1.0)))
@@ -137,11 +199,13 @@ def measure_hydrostatics(res: Result) -> Hydrostatics:
     errs = []
     for k in range(edges.size - 1):
         lo, hi = float(edges[k]), float(edges[k + 1])
+        if lo < 0.0:
+            continue  # below the bed's top (an SPH wall reaching under the bed): the corner
         if hi > h:
             break  # the bin reaches the (rough) free surface: no clean reference
         p_ref = rho_b * G * (h - 0.5 * (lo + hi))
         errs.append(abs(force[k] / (hi - lo) - p_ref) / (rho_b * G * h))
-    phi = float(np.sum(math.pi * np.asarray(res.disc_radius) ** 2)) / (w * h)
+    phi = float(np.sum(math.pi * radius**2)) / (w * h)
     return Hydrostatics(ratio, max(errs) if errs else math.nan, h, rho_b, phi)
 
 
@@ -159,18 +223,22 @@ def dam_break(
     safety_factor: float = 0.2,
     t_end: float = 6.5,
     frame_dt: float = 0.1,
+    model: str = "discs",
+    width_over_dp: float = 20.0,
 ) -> dict[str, Any]:
     """A column ``width`` (a, m) wide and ``height_ratio`` a high (n^2 = 2) held at the back
     wall and released at t = 0 onto a dry frictionless bed; frames every ``frame_dt`` in the
     dimensionless time T = t sqrt(2 g / a) up to ``t_end``. ``polydispersity`` 0 takes the
-    packing's own (0.4 for 'fluid', 0.2 for 'polydisperse')."""
+    packing's own (0.4 for 'fluid', 0.2 for 'polydisperse'). ``model="sph"``: SPH water,
+    spacing a / ``width_over_dp``, free-slip bed and back wall."""
     a = width
     h = height_ratio * a
     scale = math.sqrt(a / (2.0 * G))  # s per unit of T
-    return _released_block(
+    scene = _released_block(
         "dam_break", "column", a, h, a / width_over_radius, sound_ratio, packing,
         polydispersity, safety_factor, 12.0 * a, t_end * scale, frame_dt * scale,
     )  # fmt: skip
+    return _as_sph(scene, a / width_over_dp) if model == "sph" else scene
 
 
 def _released_block(
@@ -242,11 +310,11 @@ class DamBreak:
 
 def measure_dam_break(res: Result) -> DamBreak:
     """Front Z(T) of a :func:`dam_break` result against Martin & Moyce (n^2 = 2)."""
-    assert res.frames is not None and res.disc_radius is not None
+    assert res.frames is not None
     col = res.scene["bodies"][0]["fill"]
     a = float(col["polygon"][1][0])
     h = float(col["polygon"][2][1])
-    r = np.asarray(res.disc_radius)
+    frames, r, _ = _particles(res)
     phi = float(np.sum(math.pi * r * r)) / (a * h)
     # Cells three diameters wide and one high: a lone disc fills a quarter of one (less than
     # half of a full cell's phi), two side by side more than half.
@@ -254,7 +322,7 @@ def measure_dam_break(res: Result) -> DamBreak:
     scale = math.sqrt(a / (2.0 * G))
     T = np.asarray(res.frames.time) / scale
     Z = np.array([
-        bulk_front(p[:, 0], p[:, 1], r, 3.0 * dmax, dmax, phi) / a for p in res.frames.position
+        bulk_front(p[:, 0], p[:, 1], r, 3.0 * dmax, dmax, phi) / a for p in frames
     ])  # fmt: skip
     ok = np.isfinite(Z)
     Zi = np.interp(MARTIN_MOYCE_N2_2[:, 0], T[ok], Z[ok])
@@ -272,19 +340,22 @@ def ritter_reservoir(
     sound_ratio: float = 20.0,
     safety_factor: float = 0.2,
     t_end: float = 3.0,
+    model: str = "discs",
+    depth_over_dp: float = 20.0,
 ) -> dict[str, Any]:
     """A long reservoir ``depth`` (h0, m) deep and ``length_over_depth`` h0 long, released at
     t = 0 (the dam at x = L vanishes); frames every 0.1 in t sqrt(g / h0) up to ``t_end``,
     well before the back wall's reflection returns to the dam (t sqrt(g/h0) = 2 L / h0 at
     the earliest). ``polydispersity`` 0 takes the packing's own (0.4 'fluid', 0.2
-    'polydisperse')."""
+    'polydisperse'). ``model="sph"``: SPH water, spacing h0 / ``depth_over_dp``."""
     h0 = depth
     L = length_over_depth * h0
     scale = math.sqrt(h0 / G)
-    return _released_block(
+    scene = _released_block(
         "ritter_reservoir", "reservoir", L, h0, h0 / depth_over_radius, sound_ratio, packing,
         polydispersity, safety_factor, L + 4.0 * t_end * h0, t_end * scale, 0.1 * scale,
     )  # fmt: skip
+    return _as_sph(scene, h0 / depth_over_dp) if model == "sph" else scene
 
 
 def depth_profile(x: np.ndarray, r: np.ndarray, slab: float, phi: float, x0: float) -> np.ndarray:
@@ -313,18 +384,18 @@ def measure_ritter(res: Result) -> Ritter:
     h_c at xi_c = 2 - 3 sqrt(h_c / h0): the contour h_c = 0.1 h0 advances at xi_c sqrt(g h0)
     and the dam site (xi = 0) stays at 4/9 h0. Both are fitted over t sqrt(g / h0) in [1,
     t_end] (after the start-up; the front tip itself, of zero depth, is not resolvable)."""
-    assert res.frames is not None and res.disc_radius is not None
+    assert res.frames is not None
     fill = res.scene["bodies"][0]["fill"]
     L = float(fill["polygon"][1][0])
     h0 = float(fill["polygon"][2][1])
-    r = np.asarray(res.disc_radius)
+    frames, r, _ = _particles(res)
     phi = float(np.sum(math.pi * r * r)) / (L * h0)
     slab = 2.0 * float(r.max())
     scale = math.sqrt(h0 / G)
     t = np.asarray(res.frames.time)
     late = t / scale >= 1.0
     ends, depths = [], []
-    for p in res.frames.position[late]:
+    for p in frames[late]:
         prof = depth_profile(p[:, 0], r, slab, phi, 0.0)
         deep = np.flatnonzero(prof >= RITTER_CONTOUR * h0)
         ends.append((int(deep.max()) + 0.5) * slab if deep.size else math.nan)
@@ -350,11 +421,14 @@ def celerity_channel(
     push_time: float = 10.0,
     safety_factor: float = 0.2,
     gauges: tuple[float, float] = (10.0, 30.0),
+    model: str = "discs",
+    depth_over_dp: float = 20.0,
 ) -> dict[str, Any]:
     """A flat channel filled ``depth`` (m) deep, ``length_over_depth`` long, with a piston at
     x = 0 that pushes ``push`` h forward smoothly (cosine ramp) over ``push_time`` in units of
     sqrt(h / g): a long wave (length ~ push_time h) about push / push_time h high, 0.05 h by
-    default (a smaller one is below a disc at h / r = 10). Gauges at x / h = ``gauges``."""
+    default (a smaller one is below a disc at h / r = 10). Gauges at x / h = ``gauges``.
+    ``model="sph"``: SPH water, spacing h / ``depth_over_dp``."""
     h = depth
     L = length_over_depth * h
     r = h / depth_over_radius
@@ -365,7 +439,7 @@ def celerity_channel(
         for k in range(21)
     ]
     duration = T + (gauges[1] * h) / math.sqrt(G * h) * 1.5
-    return {
+    scene = {
         "name": "celerity_channel",
         "materials": _materials(r, h, sound_ratio),
         "bodies": [{"name": "water", "material": "water", "role": "water",
@@ -385,6 +459,7 @@ def celerity_channel(
                     "gauges": {"x": [gauges[0] * h, gauges[1] * h]},
                     "frames": {"interval": duration, "velocity": False}},
     }  # fmt: skip
+    return _as_sph(scene, h / depth_over_dp) if model == "sph" else scene
 
 
 @dataclass
@@ -407,9 +482,9 @@ def simple_wave_speed(elevation_over_depth: float) -> float:
 def measure_celerity(res: Result) -> Celerity:
     """Times at which each gauge first reaches half the first gauge's peak elevation (linear
     interpolation between samples); the depth is the settled one, from the first frame."""
-    assert res.gauges is not None and res.frames is not None and res.disc_mass is not None
-    m = res.disc_mass
-    pos = res.frames.position[0]
+    assert res.gauges is not None and res.frames is not None
+    frames, _, m = _particles(res)
+    pos = frames[0]
     h = 2.0 * float(np.sum(m * pos[:, 1]) / m.sum())
     t = np.asarray(res.gauges.time)
     el = np.nan_to_num(np.asarray(res.gauges.elevation), nan=0.0)
