@@ -286,14 +286,12 @@ def _estimate_sph(si: Any) -> Estimate:
     """The cost of an SPH scene: particles from the water polygons' area over dp^2, the
     time step from the CFL limit at the sound speed, the wall time from the measured rate."""
     from tsunami2d.core.geometry import polygon_area
-    from tsunami2d.setup.materials import scene_gravity
-    from tsunami2d.sph import sound_speed as sph_sound_speed
+    from tsunami2d.setup.sph_water import prescribed_speed, water_sound_speed
 
     bodies = [b for b in si.bodies if b.model == "sph"]
     st = bodies[0].sph
     n = round(sum(polygon_area(b.fill.polygon) for b in bodies) / st.spacing**2)
-    depth = max(float(np.ptp(np.asarray(b.fill.polygon, float)[:, 1])) for b in bodies)
-    c0 = st.sound_speed or sph_sound_speed(scene_gravity(si), depth)
+    c0 = water_sound_speed(si, prescribed_speed(si))
     h = st.smoothing_ratio * st.spacing
     dtc = h / c0
     dt = st.cfl * h / (c0 * (1.0 + SPH_MACH))

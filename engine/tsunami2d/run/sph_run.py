@@ -33,10 +33,8 @@ from tsunami2d.run.recorders import (
 )
 from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene.schema import Scene
-from tsunami2d.setup.kinematics import build_kinematics
 from tsunami2d.setup.materials import density, scene_gravity
-from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water
-from tsunami2d.setup.timestep import kinematic_speed
+from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water, prescribed_speed
 from tsunami2d.sph import SphModel, SphParams, SphWatchdogError
 
 #: A fluid particle is wet on an element within this many spacings of its surface.
@@ -284,10 +282,7 @@ def simulate_sph(
     threads: int | None,
 ) -> RunSummary:
     """Run an SPH scene (see the module docstring); returns its summary (SI)."""
-    names = [e.name for e in si.elements]
-    c0 = np.array([np.asarray(e.corners, float) for e in si.elements]).reshape(-1, 4, 2)
-    kin = build_kinematics(si, names, [e.role for e in si.elements], c0.mean(axis=1))
-    setup = build_sph_water(si, kinematic_speed(kin, c0))
+    setup = build_sph_water(si, prescribed_speed(si))
     m = setup.model
     governor = ThreadGovernor(m.n_fluid, threads)
     try:
@@ -300,7 +295,7 @@ def simulate_sph(
                 out, user_scene, plan,
                 {"n_discs": 0, "n_sph_particles": m.n_fluid, "sph_spacing": m.params.dp,
                  "sound_speed": m.params.c0},
-                [b.name for b in si.bodies], names,
+                [b.name for b in si.bodies], setup.element_names,
             )  # fmt: skip
             writer.write_static(
                 "particles/sph", {"mass": m.fm[m.initial_order()]}, units={"mass": "kg/m"},

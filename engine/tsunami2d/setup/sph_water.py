@@ -16,6 +16,7 @@ from tsunami2d.core.geometry import orient_ccw
 from tsunami2d.scene.schema import Scene, SphWater
 from tsunami2d.setup.kinematics import Kinematics, build_kinematics
 from tsunami2d.setup.materials import density, scene_gravity
+from tsunami2d.setup.timestep import kinematic_speed
 from tsunami2d.sph import SphModel, SphParams, sound_speed
 
 F64 = NDArray[np.float64]
@@ -73,6 +74,28 @@ def _motion(kin: Kinematics, corners: F64) -> Callable[[float], F64]:
     return motion
 
 
+def prescribed_speed(si: Scene) -> float:
+    """The fastest motion (m/s) an SI scene prescribes: element motion histories (with the
+    rotation's speed at the far corners) and base shaking; 0 without either."""
+    corners = np.array([np.asarray(e.corners, float) for e in si.elements]).reshape(-1, 4, 2)
+    kin = build_kinematics(si, [e.name for e in si.elements], [e.role for e in si.elements],
+                           corners.mean(axis=1))  # fmt: skip
+    return kinematic_speed(kin, corners)
+
+
+def water_sound_speed(si: Scene, speed: float) -> float:
+    """The sound speed c0 (m/s) of an SI scene's SPH water: its ``sph.sound_speed``, else
+    max(20 sqrt(g H), 10 ``speed``), H the deepest water body's height (m), ``speed`` the
+    fastest prescribed motion (m/s, :func:`prescribed_speed`)."""
+    bodies = [b for b in si.bodies if b.model == "sph" and b.fill is not None]
+    settings = bodies[0].sph
+    assert settings is not None
+    if settings.sound_speed:
+        return float(settings.sound_speed)
+    depth = max(float(np.ptp(np.asarray(b.fill.polygon, float)[:, 1])) for b in bodies if b.fill)
+    return sound_speed(scene_gravity(si), depth, speed)
+
+
 def build_sph_water(si: Scene, prescribed_speed: float = 0.0) -> SphWaterSetup:
     """The SPH model of an SI scene whose water bodies are all ``model: "sph"`` (and that has
     no disc bodies: scene/validate.py refuses them). ``prescribed_speed`` (m/s), the fastest
@@ -86,7 +109,7 @@ def build_sph_water(si: Scene, prescribed_speed: float = 0.0) -> SphWaterSetup:
     depth = max(float(np.ptp(p[:, 1])) for p in polys)
     swl = max(float(p[:, 1].max()) for p in polys)
     rho0 = density(si.materials[bodies[0].material], g)
-    c0 = settings.sound_speed or sound_speed(g, depth, prescribed_speed)
+    c0 = water_sound_speed(si, prescribed_speed)
     params = SphParams(
         dp=settings.spacing, c0=c0, h_over_dp=settings.smoothing_ratio, rho0=rho0,
         alpha=settings.viscosity, delta=settings.density_diffusion, gravity=(0.0, -g),
