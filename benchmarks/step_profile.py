@@ -32,16 +32,21 @@ from tsunami2d.planning.key import StepPlan  # noqa: E402
 
 
 @nb.njit(cache=False)
-def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, frictional, plan,  # type: ignore[no-untyped-def]
-          pair_damp):  # fmt: skip
+def _loop(reps, which, groups, c, scratch, ecf, law, params, frictional, plan):  # type: ignore[no-untyped-def]
+    state, props, pairs, elements, element_loads, books, v_prev, since_build = groups
     bounds, xstart, xk, xown, instart, inc = c
-    x, y, th, vx, vy, om, r, inv_m, inv_i, mat, free, kax, kay = st[:13]
-    row_start, pair_j, hist, estart, eelem, corners, ecen, evel, eom, emat, ehist = st[13:24]
-    efx, efy, eqx, eqy, vxp, vyp, omp, xr, yr, diss, work = st[24:]
+    cf, tsum, dsum, edisc = scratch
+    x, y, th, vx, vy, om = state
+    r, inv_m, inv_i, mat, free, kax, kay = props
+    row_start, pair_j, hist, cn, cs = pairs
+    estart, eelem, corners, ecen, evel, eom, emat, ehist = elements
+    efx, efy, eqx, eqy = element_loads
+    diss, work = books
+    dt = params[0]
     for _ in range(reps):
         if which == 0 or which == 4:
             integrate.cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, law, 1.0, dt,
-                                  frictional, True, False, False, hist, pair_damp,
+                                  frictional, True, False, False, hist, (cn, cs),
                                   cf)  # fmt: skip
         if which == 1:
             contacts.element_contacts(edisc, x, y, vx, vy, om, r, inv_m, mat, estart,
@@ -49,12 +54,9 @@ def _loop(reps, which, c, cf, edisc, ecf, st, law, dt, tsum, dsum, disp2, fricti
                                       frictional, True, False, False, False, True, ehist, efx,
                                       efy, eqx, eqy, diss, work, ecf)  # fmt: skip
         if which >= 2:
-            elems = (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy)
-            integrate.scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r,
-                                inv_m, inv_i, mat, free, kax, kay, row_start, pair_j, hist,
-                                pair_damp, tsum, dsum, estart, elems, frictional, False, law,
-                                1.0, dt, 0.0, -1.0, 1.0, 0.0, 0.0, plan, which >= 3, False,
-                                vxp, vyp, omp, xr, yr, diss, work, disp2)  # fmt: skip
+            integrate.scan_step(c, scratch, state, props, pairs, elements, element_loads, books,
+                                v_prev, since_build, law, params, 0.0, -1.0, frictional, False,
+                                plan, which >= 3, False)  # fmt: skip
 
 
 def main() -> None:
@@ -74,15 +76,12 @@ def main() -> None:
     s._rebuild()
     c = s.chunks
     cand = s.cand
-    st = (s.x, s.y, s.th, s.vx, s.vy, s.om, s.r, s.inv_m, s.inv_i, s.mat, s.free, s.kax, s.kay,
-          s.pairs.row_start, s.pairs.pair_j, s.hist, cand.start, cand.elem, s.corners, s.ecen,
-          s.evel, s.eom, s.model.emat, s.ehist, s.efx, s.efy, s.eqx, s.eqy, s.vxp, s.vyp, s.omp,
-          s.x_ref, s.y_ref, s.diss, s.work)  # fmt: skip
     cf, tsum, dsum, edisc = s.scratch
     ecf = np.zeros((cand.elem.size, contacts.ELEMENT_COLUMNS))
     plan = StepPlan.of(frictional=fric, rotate=fric, damped=True, track=False, mass_dashpot=True)
-    args = (tuple(c), cf, edisc, ecf, st, s.laws(), s.dt, tsum, dsum, s.disp2, fric, plan,
-            s.pair_damp)  # fmt: skip
+    # The step loop's groups (integrate.run_steps); g = 1, no global or local damping.
+    params = (s.dt, 1.0, 0.0, 0.0, 1.0, s.skin)
+    args = (s._groups, tuple(c), s.scratch, ecf, s.laws(), params, fric, plan)
     reps = max(20, int(3e7 / s.n))
     print(f"{s.n} discs, {'frictional' if fric else 'frictionless'}, {nb.get_num_threads()} "
           f"threads, {s.nchunks} chunks, {c.xk.size} cross pairs of {s.pairs.pair_j.size}, "

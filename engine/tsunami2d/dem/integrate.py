@@ -56,14 +56,18 @@ def _local(f, v, alpha):
 
 
 @nb.njit(inline="always", **_JIT)
-def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i, free, kax, kay,
-          vxp, vyp, omp, x_ref, y_ref, diss, work, coef, flags):  # fmt: skip
+def _kick(i, fxi, fyi, tqi, dxi, dyi, dti, state, props, v_prev, since_build, books, coef,
+          flags):  # fmt: skip
     """Kick (and, if ``drift``, move) disc i under its contact force (fxi, fyi N, tqi N m;
-    dxi, dyi, dti its dashpot part, booked with ``dash``). See the module docstring. Returns
-    the disc's squared displacement since the lists were built (0 if it did not move).
-    ``coef`` = (gx, gy, g, dt, alpha_g, alpha_loc, c0, c1), ``flags`` = (rotate, drift,
-    save_prev, track, dash): scalars in tuples, as an inlined call takes at most 30
-    arguments (an outlined call, every array passed as its parts, cost more than the kick)."""
+    dxi, dyi, dti its dashpot part, booked with ``dash``). See the module docstring; the
+    array groups are those of :func:`run_steps`. Returns the disc's squared displacement
+    since the lists were built (0 if it did not move). ``coef`` = (gx, gy, g, dt, alpha_g,
+    alpha_loc, c0, c1), ``flags`` = (rotate, drift, save_prev, track, dash)."""
+    x, y, th, vx, vy, om = state
+    _, inv_m, inv_i, _, free, kax, kay = props
+    vxp, vyp, omp = v_prev
+    x_ref, y_ref, _ = since_build
+    diss, work = books
     gx, gy, g, dt, alpha_g, alpha_loc, c0, c1 = coef
     rotate, drift, save_prev, track, dash = flags
     i = np.uint64(i)  # unsigned: no negative-index wraparound on each array access
@@ -172,11 +176,12 @@ def cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, laws, thickness, dt,
         cf[q, 7] = 1.0 if touch else 0.0
 
 
-def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
-              mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart,
-              elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan,
-              drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
-    """One step's forces, kick and drift in a single pass over the discs, chunk by chunk.
+def scan_step(chunks, scratch, state, props, pairs, elements, element_loads, books, v_prev,
+              since_build, laws, params, gx, gy, frictional_e, store, plan, drift,
+              save_prev):  # fmt: skip
+    """One step's forces, kick and drift in a single pass over the discs, chunk by chunk (the
+    groups are those of :func:`run_steps`; gx, gy: the body force per unit mass this step,
+    m/s^2).
 
     Within a chunk discs are taken in index order. The half list has j > i, so when disc i's
     row is evaluated the discs before it no longer need its position or velocity and every
@@ -185,18 +190,15 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
     ``tsum`` (n, 3: fx, fy, torque) as they go. Evaluated before the scan: the pairs reaching
     a later chunk (:func:`cross_pairs`, rows of ``cf``: chunk c's are xstart[c]..xstart[c+1]
     in scan order; inc[instart[c]:instart[c+1]] are those whose second disc is in chunk c,
-    ascending). ``pair_damp`` = (cn, cs): the pairs' dashpots
-    (:func:`tsunami2d.dem.contacts.pair_dashpots`). A disc's element contacts are evaluated at
-    its turn, before it moves (:func:`tsunami2d.dem.contacts.element_contact`; ``elems`` =
-    (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy) of :func:`run_steps`,
-    ``frictional_e``: shear springs on them, ``store``: their forces kept for the wall
-    recorders).
+    ascending). A disc's element contacts are evaluated at its turn, before it moves
+    (:func:`tsunami2d.dem.contacts.element_contact`; ``frictional_e``: shear springs on them,
+    ``store``: their forces kept in ``element_loads`` for the wall recorders).
 
     A disc's force is (its own row in list order, then its element contacts in candidate
     order) + (the shares of the pairs it is second in, in list order), whatever the chunks:
     results are bitwise the same for any thread count. ``dsum`` does the same for the
     dashpot parts when they are booked. Writes, per chunk, the largest squared displacement
-    since the lists were built to ``out_disp2``.
+    since the lists were built to ``disp2``.
 
     ``plan`` (:class:`tsunami2d.planning.key.StepPlan`) says which terms are on: the pass is
     compiled once per plan, without the code of the terms that are off."""
@@ -204,36 +206,30 @@ def scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv
 
 
 @overload(scan_step, jit_options=_PARALLEL_JIT)
-def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m,
-                        inv_i, mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum,
-                        dsum, estart,
-                        elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
-                        alpha_loc, plan, drift, save_prev, vxp, vyp, omp, x_ref, y_ref, diss,
-                        work, out_disp2):  # fmt: skip
+def _scan_step_for_plan(chunks, scratch, state, props, pairs, elements, element_loads, books,
+                        v_prev, since_build, laws, params, gx, gy, frictional_e, store, plan,
+                        drift, save_prev):  # fmt: skip
     if not isinstance(plan, StepPlanType):
         return None
     sweep_chunk = chunk_sweep(plan.bits)
 
-    def impl(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i, mat,
-             free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart, elems,
-             frictional_e,
-             store, laws, thickness, dt, gx, gy, g, alpha_g, alpha_loc, plan, drift, save_prev,
-             vxp, vyp, omp, x_ref, y_ref, diss, work, out_disp2):  # fmt: skip
+    def impl(chunks, scratch, state, props, pairs, elements, element_loads, books, v_prev,
+             since_build, laws, params, gx, gy, frictional_e, store, plan, drift,
+             save_prev):  # fmt: skip
+        dt, g, alpha_g, alpha_loc, thickness, _ = params
+        # Indexed, not unpacked: see run_steps.
+        bounds = chunks[0]
+        disp2 = since_build[2]
         h = 0.5 * alpha_g * dt
         coef = (gx, gy, g, dt, alpha_g, alpha_loc, (1.0 - h) / (1.0 + h), dt / (1.0 + h))
-        chunk = (bounds, xstart, instart, inc, xk, cf)
-        state = (x, y, th, vx, vy, om)
-        props = (r, inv_m, inv_i, mat, free, kax, kay)
-        lists = (row_start, pair_j, hist, pair_damp[0], pair_damp[1], tsum, dsum, estart)
-        books = (vxp, vyp, omp, x_ref, y_ref, diss, work)
         # The parallel body is one call: a chunk's sweep is compiled as a plain function, not
         # as part of the parallel loop, whose passes took seconds longer over the same code
         # (cold compile of the bed's step 19 s against 26 s). c as int64: the loop types its
         # index unsigned in the threads' code, which would compile a second signature.
         for c in nb.prange(bounds.size - 1):
-            out_disp2[c] = sweep_chunk(np.int64(c), chunk, state, props, lists, elems,
-                                       frictional_e, store, laws, thickness, coef, drift,
-                                       save_prev, books)  # fmt: skip
+            disp2[c] = sweep_chunk(np.int64(c), chunks, scratch, state, props, pairs, elements,
+                                   element_loads, books, v_prev, since_build, laws, thickness,
+                                   coef, frictional_e, store, drift, save_prev)  # fmt: skip
 
     return impl
 
@@ -242,16 +238,13 @@ def _scan_step_for_plan(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, 
 def chunk_sweep(bits: int) -> Any:
     """The sweep of one chunk of :func:`scan_step` for the plan ``bits``, a compiled function
 
-        sweep(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
-              drift, save_prev, books) -> the chunk's largest squared displacement
-              since the lists were built, m^2
+        sweep(c, chunks, scratch, state, props, pairs, elements, element_loads, books, v_prev,
+              since_build, laws, thickness, coef, frictional_e, store, drift, save_prev)
+              -> the chunk's largest squared displacement since the lists were built, m^2
 
-    (scan_step's arguments grouped in tuples: ``chunk`` = (bounds, xstart, instart, inc, xk,
-    cf), ``state`` = (x, y, th, vx, vy, om), ``props`` = (r, inv_m, inv_i, mat, free, kax,
-    kay), ``lists`` = (row_start, pair_j, hist, cn, cs, tsum, dsum, estart), ``books`` = (vxp, vyp,
-    omp, x_ref, y_ref, diss, work), ``coef`` of :func:`_kick`). A dispatcher of its own per
-    plan: as an overload it was compiled twice, once for typing the parallel loop and once
-    for its threads' code (5 s each)."""
+    (scan_step's arguments, the groups of :func:`run_steps`; ``coef`` of :func:`_kick`). A
+    dispatcher of its own per plan: as an overload it was compiled twice, once for typing the
+    parallel loop and once for its threads' code (5 s each)."""
     # The plan's terms as constants of this closure: its own branches are pruned before
     # typing (a cold compile of the seed case 23.5 s against 30-33 s without), and the
     # inlined laws and kick see constants. (Inside a parallel body such constants became
@@ -264,15 +257,18 @@ def chunk_sweep(bits: int) -> Any:
     k_curved = bool(bits & CURVED)
     k_dash = k_track and k_damped
 
-    def impl(c, chunk, state, props, lists, elems, frictional_e, store, laws, thickness, coef,
-             drift, save_prev, books):  # fmt: skip
-        bounds, xstart, instart, inc, xk, cf = chunk
-        x, y, th, vx, vy, om = state
-        r, inv_m, inv_i, mat, free, kax, kay = props
-        row_start, pair_j, hist, cn, cs, tsum, dsum, estart = lists
-        vxp, vyp, omp, x_ref, y_ref, diss, work = books
+    def impl(c, chunks, scratch, state, props, pairs, elements, element_loads, books, v_prev,
+             since_build, laws, thickness, coef, frictional_e, store, drift,
+             save_prev):  # fmt: skip
+        bounds, xstart, xk, _, instart, inc = chunks
+        cf, tsum, dsum, _ = scratch
+        x, y, _, vx, vy, om = state
+        r, inv_m, _, mat, _, _, _ = props
+        row_start, pair_j, hist, cn, cs = pairs
+        estart, eelem, corners, ecen, evel, eom, emat, ehist = elements
+        efx, efy, eqx, eqy = element_loads
+        diss, work = books
         law, env_n, env_sig, env_tau = laws
-        eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy = elems
         dt = coef[3]
         frictional = k_frictional
         rotate = k_rotate
@@ -385,9 +381,8 @@ def chunk_sweep(bits: int) -> Any:
                 dsum[i, 0] = 0.0
                 dsum[i, 1] = 0.0
                 dsum[i, 2] = 0.0
-            d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, x, y, th, vx, vy, om, inv_m, inv_i,
-                       free, kax, kay, vxp, vyp, omp, x_ref, y_ref, diss, work, coef,
-                       flags)  # fmt: skip
+            d2 = _kick(i, fxi, fyi, tqi, dxi, dyi, dti, state, props, v_prev, since_build,
+                       books, coef, flags)  # fmt: skip
             if d2 > dmax:
                 dmax = d2
         return dmax
@@ -436,90 +431,73 @@ def _lists_stale(disp2, skin):
 
 
 @nb.njit(**_JIT)
-def run_steps(
-    nsteps,
-    stop_before_drift,
-    drift_pending,
-    skin,
-    chunks,
-    x,
-    y,
-    th,
-    vx,
-    vy,
-    om,
-    r,
-    inv_m,
-    inv_i,
-    mat,
-    free,
-    kax,
-    kay,
-    row_start,
-    pair_j,
-    hist,
-    pair_damp,
-    diss,
-    work,
-    estart,
-    eelem,
-    corners,
-    ecen,
-    evel,
-    eom,
-    emat,
-    ehist,
-    efx,
-    efy,
-    eqx,
-    eqy,
-    laws,
-    thickness,
-    dt,
-    g,
-    alpha_g,
-    alpha_loc,
-    frictional,
-    frictional_e,
-    rotate,
-    damped,
-    track,
-    store,
-    vxp,
-    vyp,
-    omp,
-    x_ref,
-    y_ref,
-    disp2,
-    kin,
-    scratch,
-    plan,
-    walls,
-):
+def run_steps(nsteps, stop_before_drift, drift_pending, state, props, pairs, elements,
+              element_loads, books, v_prev, since_build, laws, params, switches, chunks,
+              scratch, kinematics, walls, plan):  # fmt: skip
     """Up to ``nsteps`` whole steps (drift if pending, the pairs between chunks, then the fused
-    pass of forces, kick and drift: :func:`scan_step`) without returning to Python. ``chunks``
-    = (bounds, xstart, xk, xown, instart, inc) of :func:`tsunami2d.grid.neighbors.split_chunks`;
-    ``scratch`` = (cf, tsum, dsum, edisc), the stepper's buffers for this list build
-    (:meth:`tsunami2d.dem.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
+    pass of forces, kick and drift: :func:`scan_step`) without returning to Python.
+
     Returns (steps done, drift pending, lists stale): it stops early, before computing forces
     on stale lists, as soon as a disc has moved more than half the skin since the lists were
-    built; the caller rebuilds them and calls again. ``pair_damp`` = (cn, cs), the listed
-    pairs' dashpots (:func:`tsunami2d.dem.contacts.pair_dashpots`, empty if not ``damped``); the
-    plan's ``mass_dashpot`` reads the element contacts' dashpot tables as rates gamma (1/s),
-    c = m_eff gamma (the LAMMPS convention, see :mod:`tsunami2d.dem.contacts`), by default they
-    are damping ratios. ``plan`` is
-    the :class:`tsunami2d.planning.key.StepPlan` of the same flags, for which the fused pass is
-    compiled. ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.dem.wall_loads`: with
-    ``store``, every step's load on the recorded elements is added to them (none: no rows)."""
-    moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kin
-    bounds, xstart, xk, xown, instart, inc = chunks
+    built; the caller rebuilds them and calls again. ``plan`` is the
+    :class:`tsunami2d.planning.key.StepPlan` of the same switches, for which the fused pass is
+    compiled; its ``mass_dashpot`` reads the element contacts' dashpot tables as rates gamma
+    (1/s), c = m_eff gamma (the LAMMPS convention, see :mod:`tsunami2d.dem.contacts`), by
+    default they are damping ratios.
+
+    The arrays come in tuples, one per concern (n discs, p listed pairs, ne elements, nc
+    element candidates; SI units):
+
+    - ``state`` = (x, y m, th rad, vx, vy m/s, om rad/s), (n,): velocities at the half step.
+    - ``props`` = (r m, inv_m 1/kg, inv_i 1/(kg m^2), mat, free, kax, kay m/s^2), (n,): free
+      is 0 held, 1 free, 2 driven at the prescribed acceleration (kax, kay).
+    - ``pairs`` = (row_start (n+1,), pair_j (p,), hist (p,) N, cn, cs (p,) N s/m): the half
+      neighbour list (row i: pair_j[row_start[i]:row_start[i+1]], all j > i), the shear
+      springs and the pairs' dashpots (:func:`tsunami2d.dem.contacts.pair_dashpots`, empty if
+      not ``damped``). Flat: a parallel loop takes tuples of arrays, not tuples of tuples.
+    - ``elements`` = (estart (n+1,), eelem (nc,), corners (ne, 4, 2) m, ecen (ne, 2) m,
+      evel (ne, 2) m/s, eom (ne,) rad/s, emat (ne,), ehist (nc,) N): disc i's element
+      candidates eelem[estart[i]:estart[i+1]], the elements and the candidates' shear springs.
+    - ``element_loads`` = (efx, efy N, eqx, eqy m), (nc,): with ``store``, each candidate's
+      force on its disc and contact point (:func:`tsunami2d.dem.wall_loads.accumulate_walls`).
+    - ``books`` = (diss, work) J, (n,): the energy accumulators (with ``track``).
+    - ``v_prev`` = (vxp, vyp m/s, omp rad/s), (n,): the velocities before the kick, saved by
+      the last step of a ``stop_before_drift`` call (the kinetic energy at t_n).
+    - ``since_build`` = (x_ref, y_ref m, disp2 m^2): the positions (n,) at the list build and,
+      per chunk (nchunks,), the largest squared displacement since.
+    - ``laws``: :func:`tsunami2d.dem.contacts.pack_laws`.
+    - ``params`` = (dt s, g m/s^2, alpha_g 1/s, alpha_loc, thickness m, skin m): the time
+      step, gravity, global and local damping, the model's thickness and the lists' skin.
+    - ``switches`` = (frictional, frictional_e, damped, track, store): shear springs between
+      discs and on elements, dashpots, energy books, element forces kept for the walls.
+    - ``chunks`` = (bounds, xstart, xk, xown, instart, inc) of
+      :func:`tsunami2d.grid.neighbors.split_chunks`.
+    - ``scratch`` = (cf, tsum, dsum, edisc), the stepper's buffers for this list build
+      (:meth:`tsunami2d.dem.stepper.Stepper._rebuild`; tsum and dsum zero between steps).
+    - ``kinematics`` = (moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref,
+      base, b_tab): prescribed element motion (:func:`move_elements`) and base shaking.
+    - ``walls`` = (wgeo, wacc, wbin, wnow) of :mod:`tsunami2d.dem.wall_loads`: with ``store``,
+      every step's load on the recorded elements is added to them (none: no rows)."""
+    dt, g, alpha_g, alpha_loc, thickness, skin = params
+    frictional, frictional_e, damped, track, store = switches
+    moving, k_next, m_elem, m_start, m_tab, pivot, corners0, corners_ref, base, b_tab = kinematics
+    # Unpacked here for the kernels that take arrays. The parallel ones must: in a parallel
+    # function numba (0.68) drops the stores to an array unpacked from a tuple argument that
+    # nothing reads afterwards (its dead-code pass misses the alias, as in numba issue 5872).
+    x, y, th, vx, vy, om = state
+    r, _, _, mat, free, _, _ = props
+    _, pair_j, hist, cn, cs = pairs
+    pair_damp = (cn, cs)
+    bounds, _, xk, xown, _, _ = chunks
+    cf, _, _, edisc = scratch
+    estart, eelem, corners, ecen, evel, eom, _, _ = elements
+    efx, efy, eqx, eqy = element_loads
+    x_ref, y_ref, disp2 = since_build
+    wgeo, wacc, wbin, wnow = walls
     gx = 0.0
     gy = -g
     # The dashpots' books (see _kick): only when the budget is tracked and dashpots exist.
     dash = track and damped
-    cf, tsum, dsum, edisc = scratch
-    elems = (eelem, corners, ecen, evel, eom, emat, ehist, efx, efy, eqx, eqy)
-    wgeo, wacc, wbin, wnow = walls
     e2 = 0.0
     done = 0
     while done < nsteps:
@@ -541,11 +519,9 @@ def run_steps(
             cross_pairs(xk, xown, x, y, vx, vy, om, r, mat, pair_j, laws, thickness, dt,
                         frictional, damped, track, dash, hist, pair_damp, cf)  # fmt: skip
         hold = stop_before_drift and done == nsteps - 1
-        scan_step(bounds, xstart, instart, inc, xk, cf, x, y, th, vx, vy, om, r, inv_m, inv_i,
-                  mat, free, kax, kay, row_start, pair_j, hist, pair_damp, tsum, dsum, estart,
-                  elems, frictional_e, store, laws, thickness, dt, gx, gy, g, alpha_g,
-                  alpha_loc, plan, not hold, hold, vxp, vyp, omp, x_ref, y_ref, diss, work,
-                  disp2)  # fmt: skip
+        scan_step(chunks, scratch, state, props, pairs, elements, element_loads, books, v_prev,
+                  since_build, laws, params, gx, gy, frictional_e, store, plan, not hold,
+                  hold)  # fmt: skip
         if store and wgeo.shape[0] > 0:
             # Every step counts, with contacts or none: the recorder divides by the count.
             wall_loads.accumulate_walls(edisc, estart, eelem, efx, efy, eqx, eqy, wgeo, wacc,

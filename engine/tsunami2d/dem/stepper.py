@@ -165,6 +165,8 @@ class Stepper:
         self._row_cap = 0  # the longest row of the last list build + 2 (build_pairs)
         self.pair_damp: tuple[np.ndarray, np.ndarray]
         self.cand: neighbors.ElementCandidates
+        self._groups: tuple[tuple[object, ...], ...]  # set by _group
+        self._chunk_arrays: tuple[np.ndarray, ...]
         self._rebuild(first=True)
 
     # -- neighbour lists -------------------------------------------------------------------
@@ -262,6 +264,25 @@ class Stepper:
         self.corners_ref = self.corners.copy()
         self.disp2[:] = 0.0  # displacements count from this build
         self.rebuilds += 0 if first else 1
+        self._group()
+
+    def _group(self) -> None:
+        """The step loop's array groups, in the order of integrate.run_steps: state, props,
+        pairs, elements, element_loads, books, v_prev, since_build. Kept between calls: their
+        arrays are replaced only by a list build (re-sorting, new lists) and a phase change
+        (the pairs' dashpots), which call this; so must any other code that replaces one."""
+        self._groups = (
+            (self.x, self.y, self.th, self.vx, self.vy, self.om),
+            (self.r, self.inv_m, self.inv_i, self.mat, self.free, self.kax, self.kay),
+            (self.pairs.row_start, self.pairs.pair_j, self.hist, *self.pair_damp),
+            (self.cand.start, self.cand.elem, self.corners, self.ecen, self.evel, self.eom,
+             self.model.emat, self.ehist),
+            (self.efx, self.efy, self.eqx, self.eqy),
+            (self.diss, self.work),
+            (self.vxp, self.vyp, self.omp),
+            (self.x_ref, self.y_ref, self.disp2),
+        )  # fmt: skip
+        self._chunk_arrays = tuple(self.chunks)
 
     def _check_lists(self) -> None:
         d = math.sqrt(float(self.disp2.max()))
@@ -284,6 +305,7 @@ class Stepper:
                                         t.env_sig, t.env_tau)  # fmt: skip
         if hasattr(self, "pairs"):  # else the first list build computes them
             self._pair_dashpots()
+            self._group()
 
     def _pair_dashpots(self) -> None:
         """The listed pairs' dashpot coefficients (N s/m) for this phase, aligned with the
@@ -354,22 +376,16 @@ class Stepper:
         plan = StepPlan.of(frictional=self.frictional, rotate=self.rotate, damped=p.damped,
                            track=self.track, mass_dashpot=self.mass_dashpot,
                            curved=self.curved)  # fmt: skip
+        params = (self.dt, self.model.gravity, p.alpha_global, p.alpha_local,
+                  self.model.thickness, self.skin)  # fmt: skip
+        switches = (self.frictional, self.frictional_e, p.damped, self.track,
+                    self.store_element_forces)  # fmt: skip
         remaining = nsteps
         while remaining > 0:
             done, self.drift_pending, stale = integrate.run_steps(
-                remaining, stop_before_drift, self.drift_pending, self.skin, tuple(self.chunks),
-                self.x, self.y, self.th, self.vx, self.vy, self.om, self.r, self.inv_m,
-                self.inv_i, self.mat, self.free, self.kax, self.kay, self.pairs.row_start,
-                self.pairs.pair_j, self.hist, self.pair_damp, self.diss, self.work,
-                self.cand.start,
-                self.cand.elem, self.corners, self.ecen, self.evel, self.eom, self.model.emat,
-                self.ehist, self.efx, self.efy, self.eqx, self.eqy, self.laws(),
-                self.model.thickness, self.dt,
-                self.model.gravity, p.alpha_global, p.alpha_local, self.frictional,
-                self.frictional_e, self.rotate, p.damped, self.track,
-                self.store_element_forces, self.vxp, self.vyp, self.omp, self.x_ref,
-                self.y_ref, self.disp2, self._kinematics(), self.scratch, plan,
-                self._walls(),
+                remaining, stop_before_drift, self.drift_pending, *self._groups, self.laws(),
+                params, switches, self._chunk_arrays, self.scratch, self._kinematics(),
+                self._walls(), plan,
             )  # fmt: skip
             self.step += done
             remaining -= done
