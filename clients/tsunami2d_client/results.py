@@ -257,8 +257,9 @@ class WallForces(_Named[WallSummary]):
 @dataclass(frozen=True, eq=False)
 class Energy:
     """Energy budget (J) against ``time`` (s): kinetic, potential, elastic, cumulative dissipated
-    and input, the balance error and its largest magnitude as a fraction of the initial
-    potential energy."""
+    (damping, friction) and input, cumulative ``removed`` (kinetic energy of discs that left
+    the domain; empty from a service that does not send it), the balance error and its largest
+    magnitude as a fraction of the initial potential energy."""
 
     time: np.ndarray
     kinetic: np.ndarray
@@ -266,6 +267,7 @@ class Energy:
     elastic: np.ndarray
     dissipated: np.ndarray
     input: np.ndarray
+    removed: np.ndarray
     balance_error: np.ndarray
     max_balance_error_fraction: float
     units: dict[str, str] = field(default_factory=dict)

@@ -223,6 +223,7 @@ def _energy(result: Any) -> dict[str, Any] | None:
         "elastic": e.elastic,
         "dissipated": e.dissipated,
         "input": e.input,
+        "removed": e.removed,
         "balance_error": bal,
         "max_balance_error_fraction": float(np.max(np.abs(bal)) / scale)
         if bal.size and scale > 0

@@ -252,6 +252,36 @@ def test_simulate_free_fall(tmp_path: pathlib.Path) -> None:
     assert np.all(f.position[:, 0, 0] == 0.0)
 
 
+def test_a_disc_that_leaves_the_domain_takes_its_energy_out_of_the_books_apart(
+    tmp_path: pathlib.Path,
+) -> None:
+    """A lone disc falls from y = 10 m out of a domain whose floor is at y = 9.8 m (no damping,
+    no contact): it is removed with its kinetic energy, which the budget books as 'removed'
+    (left the domain), not as dissipated; the books stay closed to round-off (1e-9; booking
+    the half-step velocity's square instead left 0.4 % open here). Reference: the kinetic
+    energy at removal is at least the potential energy lost by the last frame before it,
+    m g (10 - y), to the leapfrog's O(dt) error (1e-3 relative)."""
+    scene = free_fall_scene(domain=True)
+    scene["domain"].update(ymin=9.8, on_exit="remove")
+    scene["run"]["duration"] = 0.4  # falls 0.78 m
+    scene["outputs"]["energy"] = True
+    out = tmp_path / "gone.h5"
+    s = tsunami2d.simulate(scene, out=out)
+    assert s.removed_discs == 1
+    e = tsunami2d.open_result(out).energy
+    assert e is not None
+    assert np.all(e.dissipated == 0.0)
+    assert e.removed[0] == 0.0 and e.removed[-1] > 0.0
+    m = 1000.0 * math.pi * 0.1**2
+    f = tsunami2d.open_result(out).frames
+    assert f is not None
+    gone = np.flatnonzero(np.isnan(f.position[:, 0, 1]))[0]  # first frame after the removal
+    y_last = f.position[gone - 1, 0, 1]
+    assert e.removed[-1] >= m * 9.80665 * (10.0 - y_last) * (1 - 1e-3)
+    assert np.max(np.abs(e.balance_error)) < 1e-9 * e.removed[-1]
+    assert s.recorders["energy"]["max_balance_error_fraction"] < 1e-9
+
+
 def spill_scene(sample_interval: float) -> dict[str, Any]:
     """BOX without its right wall: the column collapses, runs off the floor's end and falls out
     of a domain that ends just below the floor and removes what leaves it. A removed disc stays
@@ -453,7 +483,7 @@ def test_seed_case_full(tmp_path: pathlib.Path) -> None:
     its peak force is that of one impact spike in a splashing flow, anywhere in the run:
     docs/seed-case.md); the peak at step resolution is at least the largest interval mean;
     the energy balance stays within 1 % of the initial potential energy (removed spray is
-    booked as dissipated)."""
+    booked apart, as "removed")."""
     out = tmp_path / "seed.h5"
     summary = tsunami2d.simulate(seed_scene(60.0, 60.0), out=out)
     assert summary.status == "complete"

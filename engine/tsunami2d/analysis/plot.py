@@ -422,6 +422,8 @@ def _energy(figure_cls: type[Figure], result: Result, disp: _Display) -> Figure:
     ax.plot(e.time, (e.potential - e.potential[0]) * E, label="potential − potential(t₀)")
     ax.plot(e.time, e.elastic * E, label="elastic")
     ax.plot(e.time, e.dissipated * E, label="dissipated (cumulative)")
+    if np.any(e.removed > 0):  # discs taken out at the domain's edge took it with them
+        ax.plot(e.time, e.removed * E, label="left the domain (kinetic, cumulative)")
     ax.plot(e.time, e.input * E, label="input (cumulative)")
     ax.plot(e.time, e.balance_error * E, "k--", linewidth=1, label="balance error")
     ax.set_xlabel("time (s)")

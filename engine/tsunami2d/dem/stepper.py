@@ -105,6 +105,7 @@ class Stepper:
         self.role = model.role.copy()
         self.body = model.body.copy()
         self.diss = np.zeros(n)
+        self.removed_energy = 0.0  # J: kinetic energy of discs taken out (left the domain)
         self.work = np.zeros(n)
         # Prescribed accelerations of discs under a body_motion (free = 2), m/s^2.
         self.kax = np.zeros(n)
@@ -408,6 +409,7 @@ class Stepper:
         """Zero velocities and the energy accumulators (the end of turn-on)."""
         for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp, self.diss, self.work):
             a[:] = 0.0
+        self.removed_energy = 0.0
         self.work_ahead = self.diss_ahead = 0.0
 
     def restart_at_rest(self) -> None:
@@ -492,16 +494,24 @@ class Stepper:
 
     def remove(self, mask: np.ndarray) -> float:
         """Take the discs in ``mask`` out of the analysis (held, role -1, no velocity); return
-        their kinetic energy, J, which the energy budget books as dissipated."""
+        their kinetic energy, J, which the energy budget books apart (``removed_energy``:
+        it left the domain, no damping or friction took it). Call it after a
+        ``stop_before_drift`` step: the energy is that of :meth:`kinetic_energy` at t_n, spin
+        included, so the books stay closed (the half-step velocity's square was off by
+        m v g dt / 2 per disc, and the spin was lost)."""
         mask = mask & (self.role >= 0)
-        ke = 0.5 * float(np.sum((self.vx[mask] ** 2 + self.vy[mask] ** 2) / self.inv_m[mask]))
+        m = 1.0 / self.inv_m[mask]
+        ke = 0.5 * float(np.sum(m * (self.vx[mask] * self.vxp[mask]
+                                     + self.vy[mask] * self.vyp[mask])))  # fmt: skip
+        if self.rotate:
+            spins = mask & (self.inv_i > 0)
+            ke += 0.5 * float(np.sum(self.om[spins] * self.omp[spins] / self.inv_i[spins]))
         self.free[mask] = 0
         self.role[mask] = -1
         for a in (self.vx, self.vy, self.om, self.vxp, self.vyp, self.omp):
             a[mask] = 0.0
         idx = np.flatnonzero(mask)
-        if idx.size:
-            self.diss[idx[0]] += ke
+        self.removed_energy += ke
         self.removed += int(idx.size)
         return ke
 

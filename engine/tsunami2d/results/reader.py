@@ -323,11 +323,13 @@ class Energy(_InUnits):
 
     ``kinetic``, ``potential`` (gravity, datum as chosen by the engine), ``elastic`` (stored in
     contacts), ``dissipated`` (cumulative, damping and friction), ``input`` (cumulative work
-    done on the system by prescribed motions/loads).
+    done on the system by prescribed motions/loads), ``removed`` (cumulative kinetic energy of
+    discs that left the domain; zeros in files written before it was recorded apart, whose
+    ``dissipated`` includes it).
     """
 
     _DIMS: ClassVar[dict[str, str]] = {
-        k: "energy" for k in ("kinetic", "potential", "elastic", "dissipated", "input")
+        k: "energy" for k in ("kinetic", "potential", "elastic", "dissipated", "input", "removed")
     }
     time: np.ndarray
     kinetic: np.ndarray
@@ -335,6 +337,7 @@ class Energy(_InUnits):
     elastic: np.ndarray
     dissipated: np.ndarray
     input: np.ndarray
+    removed: np.ndarray
     unit_system: str = dataclasses.field(default="SI", kw_only=True)
     scene_units: str = dataclasses.field(default="SI", kw_only=True)
 
@@ -345,8 +348,9 @@ class Energy(_InUnits):
 
     @property
     def balance_error(self) -> np.ndarray:
-        """total + dissipated - input, relative to its first value (J); ~0 when the books close."""
-        b = self.total + self.dissipated - self.input
+        """total + dissipated + removed - input, relative to its first value (J); ~0 when the
+        books close."""
+        b = self.total + self.dissipated + self.removed - self.input
         return b - b[0] if len(b) else b
 
 
@@ -671,7 +675,7 @@ def _read_wall_peaks(group: h5py.Group, n: int) -> WallPeaks | None:
     )  # fmt: skip
 
 
-_ENERGY_TERMS = ("kinetic", "potential", "elastic", "dissipated", "input")
+_ENERGY_TERMS = ("kinetic", "potential", "elastic", "dissipated", "input", "removed")
 
 
 def _read_energy(f: h5py.File) -> Energy | None:
@@ -681,6 +685,7 @@ def _read_energy(f: h5py.File) -> Energy | None:
         return None
     s, t, _ = got
     terms = {k: (s[k].value.reshape(len(t)) if k in s else _nan_like(len(t))) for k in s}
+    terms.setdefault("removed", np.zeros(len(t)))  # older files book it in dissipated
     for k in _ENERGY_TERMS:
         terms.setdefault(k, _nan_like(len(t)))
     return Energy(t, *(terms[k] for k in _ENERGY_TERMS))

@@ -425,9 +425,11 @@ class WallRecorder:
 
 class EnergyRecorder:
     """Kinetic, gravitational potential (above the lowest disc at t = 0), elastic, dissipated
-    and input (work of moving elements) energy since t = 0, J (for the model's thickness)."""
+    (damping, friction), input (work of moving elements) and removed (kinetic energy of discs
+    that left the domain) energy since t = 0, J (for the model's thickness). The books:
+    kinetic + potential + elastic + dissipated + removed - input is constant."""
 
-    NAMES = ("kinetic", "potential", "elastic", "dissipated", "input")
+    NAMES = ("kinetic", "potential", "elastic", "dissipated", "input", "removed")
 
     def __init__(self, s: Stepper, writer: ResultWriter | None) -> None:
         self.y0 = float((s.y - s.r).min())
@@ -447,6 +449,7 @@ class EnergyRecorder:
             s.elastic_energy(),
             float(s.diss.sum()) - diss_ahead,
             float(s.work.sum()) - work_ahead,
+            s.removed_energy,
         )
         self.t.append(t)
         self.rows.append(row)
@@ -461,15 +464,15 @@ class EnergyRecorder:
         if not self.rows:
             return 0.0
         first, last = self.rows[0], self.rows[-1]
-        total = last[0] + last[1] + last[2] + last[3] - last[4]
-        total0 = first[0] + first[1] + first[2] + first[3] - first[4]
+        total = last[0] + last[1] + last[2] + last[3] - last[4] + last[5]
+        total0 = first[0] + first[1] + first[2] + first[3] - first[4] + first[5]
         return (total - total0) / max(abs(first[1]), abs(last[4]), 1e-300)
 
     def summary(self) -> dict[str, Any]:
         if not self.rows:
             return {}
         a = np.asarray(self.rows)
-        total = a[:, 0] + a[:, 1] + a[:, 2] + a[:, 3] - a[:, 4]
+        total = a[:, 0] + a[:, 1] + a[:, 2] + a[:, 3] - a[:, 4] + a[:, 5]
         e0 = total[0]
         scale = max(abs(a[0, 1]), 1e-300)
         return {

@@ -198,7 +198,8 @@ class SphWallRecorder(WallRecorder):
 class SphEnergyRecorder(EnergyRecorder):
     """The SPH water's books, J for the scene's thickness: kinetic, potential above the lowest
     particle at t = 0, elastic (compression), dissipated (artificial viscosity and density
-    diffusion) and input (work of the walls on the water)."""
+    diffusion), input (work of the walls on the water) and removed (none: no particle is
+    taken out)."""
 
     def __init__(self, m: SphModel, thickness: float, writer: ResultWriter | None) -> None:
         self.thickness = thickness
@@ -213,7 +214,7 @@ class SphEnergyRecorder(EnergyRecorder):
         e = s.energies()
         w = self.thickness
         row = (e.kinetic * w, (e.potential + self.pe0) * w, e.internal * w,
-               (e.viscous + e.diffusion) * w, e.wall * w)  # fmt: skip
+               (e.viscous + e.diffusion) * w, e.wall * w, 0.0)  # fmt: skip
         self.t.append(t)
         self.rows.append(row)
         if self.ts is not None:
