@@ -47,6 +47,10 @@ def run(n: int, steps: int, overrides: dict[str, bool], repeats: int = 3) -> flo
             s.phase = Phase(0.0, 0.0, t.zn, t.zs, True)
         else:
             setattr(s, k, v)
+    # The step's scratch is sized for the switches at the list build (rotation: 3 columns of
+    # force sums, not 2; energy books: the dashpot sums): build again for the new ones, or
+    # the kernels write past the buffers' ends.
+    s._rebuild()
     s.advance(200)
     best = float("inf")
     for _ in range(repeats):
