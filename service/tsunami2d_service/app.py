@@ -19,6 +19,7 @@ from .deps import Services
 from .jobs.executor import LocalExecutor
 from .jobs.scheduler import Scheduler
 from .jobs.store import JobStore
+from .middleware import RequestContext
 from .routes import jobs, landing, processes, results
 from .settings import Settings
 
@@ -66,6 +67,12 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
                 settings.workers,
                 settings.threads_per_worker,
             )
+        if not settings.auth_enabled:
+            log.warning(
+                "tsunami2d service: authentication is off (TSUNAMI2D_API_KEYS is empty): this "
+                "mode is for a single user on a trusted host; every client sees and can dismiss "
+                "every job, and the job quota is counted per client address"
+            )
         try:
             yield
         finally:
@@ -86,6 +93,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.state.key_owners = settings.key_owners()
     app.state.services = None
     problems.install(app)
+    app.add_middleware(RequestContext)
     for module in (landing, processes, jobs, results):
         app.include_router(module.router)
     return app

@@ -1,15 +1,15 @@
 """Errors as RFC 7807 ``application/problem+json`` documents.
 
 Handlers raise :class:`Problem` (or one of the helpers below); :func:`install` registers the
-exception handlers that turn it, FastAPI's request-validation errors, Starlette's HTTP errors
-and unexpected exceptions into problem documents. The OGC API - Processes exception types are
-used where the standard defines one; the service's own types are relative URIs under
-``/problems/`` (listed in docs/service.md).
+exception handlers that turn it, FastAPI's request-validation errors and Starlette's HTTP
+errors into problem documents (unexpected exceptions: :mod:`.middleware`). The OGC API -
+Processes exception types are used where the standard defines one; the service's own types
+are relative URIs under ``/problems/`` (listed in docs/service.md).
 """
 
 from __future__ import annotations
 
-import logging
+import math
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -17,8 +17,6 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
-
-log = logging.getLogger(__name__)
 
 PROBLEM_JSON = "application/problem+json"
 OGC = "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
@@ -35,6 +33,9 @@ TOO_MANY_JOBS = "/problems/too-many-jobs"
 IDEMPOTENCY_CONFLICT = "/problems/idempotency-key-reused"
 UNAUTHORIZED = "/problems/unauthorized"
 NO_SUCH_OUTPUT = "/problems/no-such-output"
+RESULT_DAMAGED = "/problems/result-damaged"
+UNSUPPORTED_MEDIA_TYPE = "/problems/unsupported-media-type"
+INTERNAL_ERROR = "/problems/internal-error"
 
 
 class Problem(Exception):
@@ -112,13 +113,52 @@ def result_not_ready(job_id: str, status: str) -> Problem:
     )
 
 
+def where(loc: list[Any] | tuple[Any, ...]) -> str:
+    """A location as one dotted path: ``inputs.scene.bodies[0].fill.radius``."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "the body"
+
+
+def too_many_jobs(count: int, limit: int, client: str | None, what: str = "jobs") -> Problem:
+    """429: the client already has ``limit`` unfinished jobs; ``client`` is the address the
+    quota counts by (auth off), else None (the API key's owner)."""
+    who = "you have" if client is None else f"your address {client} has"
+    return Problem(
+        429,
+        "Too many unfinished jobs",
+        f"{who} {count} unfinished {what} (accepted or running); this service allows "
+        f"{limit} per client (TSUNAMI2D_MAX_QUEUED_JOBS_PER_CLIENT); wait for some to finish "
+        "or dismiss them",
+        type=TOO_MANY_JOBS,
+        headers={"Retry-After": "30"},
+    )
+
+
+def result_damaged(job_id: str, output: str, why: str) -> Problem:
+    return Problem(
+        500,
+        "Result damaged",
+        f"the stored {output!r} output of job {job_id} is damaged ({why}); "
+        "submit the scene again to recompute it",
+        type=RESULT_DAMAGED,
+        jobID=job_id,
+        output=output,
+    )
+
+
 def validation_errors(errors: list[Any], prefix: tuple[str | int, ...] = ()) -> list[Any]:
     """pydantic errors as JSON: location (with ``prefix``), message and type of each."""
     out = []
     for e in errors:
         item = {"loc": [*prefix, *e["loc"]], "msg": e["msg"], "type": e["type"]}
-        if "input" in e and isinstance(e["input"], (str, int, float, bool)):
-            item["input"] = e["input"]
+        value = e.get("input")
+        # A non-finite float cannot be encoded in JSON: leave it out rather than fail.
+        if isinstance(value, (str, int, float, bool)) and not (
+            isinstance(value, float) and not math.isfinite(value)
+        ):
+            item["input"] = value
         out.append(item)
     return out
 
@@ -140,6 +180,35 @@ _STATUS_TITLES = {
 }
 
 
+def errors_detail(errors: list[dict[str, Any]]) -> str:
+    """One line naming the first invalid field or parameter and what it should be."""
+    if not errors:
+        return "the request is not valid"
+    first = errors[0]
+    loc = list(first["loc"])
+    kind = loc.pop(0) if loc and loc[0] in ("query", "path", "header", "body") else None
+    name = where(loc) if loc else "the request"
+    more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+    return f"{kind + ' parameter ' if kind else ''}{name}: {first['msg']}{more}"
+
+
+def request_id(request: Request) -> str | None:
+    value = request.scope.get("state", {}).get("request_id")
+    return str(value) if value is not None else None
+
+
+def internal_error(rid: str | None) -> Problem:
+    ref = f"; quote request id {rid} when reporting it" if rid else ""
+    extra: dict[str, Any] = {"requestID": rid} if rid else {}
+    return Problem(
+        500,
+        "Internal server error",
+        f"the service hit an unexpected error{ref}",
+        type=INTERNAL_ERROR,
+        **extra,
+    )
+
+
 def install(app: FastAPI) -> None:
     """Register the handlers that answer every error with a problem document."""
 
@@ -158,23 +227,22 @@ def install(app: FastAPI) -> None:
 
     async def on_validation(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)
+        errors = validation_errors(list(exc.errors()))
         return problem_response(
             Problem(
                 422,
                 "Invalid request",
-                "the request's parameters are not valid",
+                errors_detail(errors),
                 type=INVALID_REQUEST,
-                errors=validation_errors(list(exc.errors())),
+                errors=errors,
             ),
             request.url.path,
         )
 
     async def on_error(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("unhandled error on %s %s", request.method, request.url.path)
-        return problem_response(
-            Problem(500, "Internal server error", "the service hit an unexpected error"),
-            request.url.path,
-        )
+        # A backstop: .middleware answers (and logs) unexpected errors and re-raises only
+        # when half a response is out, which this answer cannot follow either.
+        return problem_response(internal_error(request_id(request)), request.url.path)
 
     app.add_exception_handler(Problem, on_problem)
     app.add_exception_handler(StarletteHTTPException, on_http)

@@ -15,9 +15,17 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from pydantic import ValidationError
 
-from .problems import INVALID_SCENE, SCENE_OVER_LIMIT, Problem, validation_errors
+from .problems import (
+    INVALID_SCENE,
+    SCENE_OVER_LIMIT,
+    Problem,
+    errors_detail,
+    validation_errors,
+    where,
+)
 from .settings import Settings
 
 SCENE_LOC = ("inputs", "scene")
@@ -45,16 +53,11 @@ def scene_hash(canonical: str, engine_version: str) -> str:
 
 
 def invalid_scene(exc: ValidationError) -> Problem:
-    return Problem(
-        422,
-        "Invalid scene",
-        f"the scene is not valid ({exc.error_count()} problem(s))",
-        type=INVALID_SCENE,
-        errors=validation_errors(list(exc.errors()), SCENE_LOC),
-    )
+    errors = validation_errors(list(exc.errors()), SCENE_LOC)
+    return Problem(422, "Invalid scene", errors_detail(errors), type=INVALID_SCENE, errors=errors)
 
 
-def over_limit(what: str, value: float, limit: float, detail: str) -> Problem:
+def over_limit(what: str, value: float | None, limit: float, detail: str) -> Problem:
     return Problem(
         422,
         "Scene over the limits of this service",
@@ -64,16 +67,71 @@ def over_limit(what: str, value: float, limit: float, detail: str) -> Problem:
     )
 
 
-def _rough_disc_count(si: Any) -> int:
+def _rough_disc_count(si: Any, settings: Settings) -> int:
     from tsunami2d.scene.packing import count_estimate
 
     n = 0
-    for body in si.bodies:
+    for k, body in enumerate(si.bodies):
         if body.fill is not None:
-            n += count_estimate(body.fill.polygon, body.fill.radius, body.fill.packing)
+            try:
+                n += count_estimate(body.fill.polygon, body.fill.radius, body.fill.packing)
+            except (ZeroDivisionError, OverflowError):
+                # The radius is so small that area / radius**2 leaves the range of a double
+                # (radius**2 underflows to 0, or the count to inf): far too many discs.
+                loc = [*SCENE_LOC, "bodies", k, "fill", "radius"]
+                raise Problem(
+                    422,
+                    "Scene over the limits of this service",
+                    f"{where(loc)} ({body.fill.radius:.3g} m in SI) is too small for its polygon: "
+                    "the fill would have more discs than a double can count; this service "
+                    f"takes at most {settings.max_discs:,} (TSUNAMI2D_MAX_DISCS); use a "
+                    "larger radius",
+                    type=SCENE_OVER_LIMIT,
+                    limit={"name": "max_discs", "value": None, "maximum": settings.max_discs},
+                    errors=[{"loc": loc, "msg": "radius too small", "type": "value_error"}],
+                ) from None
         elif body.discs is not None:
             n += len(body.discs)
     return n
+
+
+def _count(n: int) -> str:
+    return f"{n:,}" if n < 10**9 else f"{n:.2e}"  # no 200-digit numbers in a detail
+
+
+def _no_finite_step(detail: str, loc: list[Any]) -> Problem:
+    return Problem(
+        422,
+        "Invalid scene",
+        detail,
+        type=INVALID_SCENE,
+        errors=[{"loc": loc, "msg": "no finite time step", "type": "value_error"}],
+    )
+
+
+def _steps_overflow(settings: Settings, dt: str) -> Problem:
+    return over_limit(
+        "max_steps",
+        None,
+        settings.max_steps,
+        f"the time step{dt} is so short that the number of steps overflows a double; this "
+        f"service runs at most {settings.max_steps:,} (TSUNAMI2D_MAX_STEPS); raise "
+        "run.safety_factor (or run.time_step)",
+    )
+
+
+def _check_masses(model: Any) -> None:
+    """422 naming the material whose discs' mass overflows (density x area beyond a double):
+    nothing downstream (time step, estimate, the stored job) can hold an infinite mass."""
+    bad = ~np.isfinite(model.mass)
+    if bad.any():
+        name = model.material_names[int(model.mat[int(np.argmax(bad))])]
+        loc = [*SCENE_LOC, "materials", name]
+        raise _no_finite_step(
+            f"{where(loc)}: its density gives discs of infinite mass (density x disc area "
+            "overflows a double); give a realistic density or unit_weight",
+            loc,
+        )
 
 
 def estimate(si: Any, settings: Settings) -> dict[str, Any]:
@@ -82,13 +140,13 @@ def estimate(si: Any, settings: Settings) -> dict[str, Any]:
     from tsunami2d.setup.model import build_model
     from tsunami2d.setup.timestep import time_step
 
-    rough = _rough_disc_count(si)
+    rough = _rough_disc_count(si, settings)
     if rough > 1.5 * settings.max_discs + 1000:
         raise over_limit(
             "max_discs",
             rough,
             settings.max_discs,
-            f"the scene would have about {rough:,} discs; this service takes at most "
+            f"the scene would have about {_count(rough)} discs; this service takes at most "
             f"{settings.max_discs:,} (TSUNAMI2D_MAX_DISCS)",
         )
     model = build_model(si, settle_fills=False)  # a 'fluid' fill settles in the worker
@@ -101,32 +159,32 @@ def estimate(si: Any, settings: Settings) -> dict[str, Any]:
             f"the scene has {n:,} discs; this service takes at most {settings.max_discs:,} "
             "(TSUNAMI2D_MAX_DISCS)",
         )
-    dt, dtc = time_step(si, model)  # the engine's own choice of step
+    _check_masses(model)
+    try:
+        dt, dtc = time_step(si, model)  # the engine's own choice of step
+    except (OverflowError, ZeroDivisionError):  # a step so short its count leaves a double
+        raise _steps_overflow(settings, "") from None
     rc = si.run
-    if not (dt > 0 and math.isfinite(dt)):
-        raise Problem(
-            422,
-            "Invalid scene",
-            "no finite time step follows from the scene's materials",
-            type=INVALID_SCENE,
-            errors=[
-                {
-                    "loc": [*SCENE_LOC, "run", "time_step"],
-                    "msg": "no finite time step",
-                    "type": "value_error",
-                }
-            ],
+    if not (dt > 0 and math.isfinite(dt) and dtc > 0 and math.isfinite(dtc)):
+        raise _no_finite_step(
+            "no finite time step follows from the scene's materials (their masses and "
+            "stiffnesses are out of range)",
+            [*SCENE_LOC, "run", "time_step"],
         )
-    dynamic = int(math.ceil(rc.duration / dt - 1e-9))
-    turn_on = 1 if rc.turn_on.skip else int(math.ceil(rc.turn_on.max_time / dt))
+    dynamic_f = rc.duration / dt - 1e-9
+    turn_on_f = 1.0 if rc.turn_on.skip else rc.turn_on.max_time / dt
+    if not (math.isfinite(dynamic_f) and math.isfinite(turn_on_f)):  # dt tiny: ratios are inf
+        raise _steps_overflow(settings, f" dt = {dt:.3g} s")
+    dynamic = int(math.ceil(dynamic_f))
+    turn_on = int(math.ceil(turn_on_f))
     steps = dynamic + turn_on
     if steps > settings.max_steps:
         raise over_limit(
             "max_steps",
             steps,
             settings.max_steps,
-            f"the scene needs up to {steps:,} time steps ({turn_on:,} turn-on at most + "
-            f"{dynamic:,} dynamic, dt = {dt:.4g} s); this service runs at most "
+            f"the scene needs up to {_count(steps)} time steps ({_count(turn_on)} turn-on at "
+            f"most + {_count(dynamic)} dynamic, dt = {dt:.4g} s); this service runs at most "
             f"{settings.max_steps:,} (TSUNAMI2D_MAX_STEPS); shorten run.duration or "
             "run.turn_on.max_time, or raise run.safety_factor",
         )

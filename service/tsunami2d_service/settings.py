@@ -52,7 +52,8 @@ class Settings(BaseSettings):
     )
     api_keys: Annotated[list[SecretStr], NoDecode] = Field(
         default_factory=list,
-        description="Bearer keys (comma-separated in the environment). Empty: no auth.",
+        description="Bearer keys (comma-separated in the environment). Empty: no auth "
+        "(for a single user on a trusted host); a value naming no key (',') is refused.",
     )
     progress_interval: float = Field(
         0.5, gt=0, description="Seconds between progress writes of a running job."
@@ -116,7 +117,15 @@ class Settings(BaseSettings):
     @classmethod
     def _split_keys(cls, value: object) -> object:
         if isinstance(value, str):
-            return [k.strip() for k in value.split(",") if k.strip()]
+            keys = [k.strip() for k in value.split(",") if k.strip()]
+            # Only the empty value means "no auth": one that was meant to hold keys but names
+            # none (",", " ") must not silently open the service.
+            if value and not keys:
+                raise ValueError(
+                    f"TSUNAMI2D_API_KEYS={value!r} names no key; give comma-separated keys, "
+                    "or leave it empty (unset) to run without authentication"
+                )
+            return keys
         return value
 
     @property

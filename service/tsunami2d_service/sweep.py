@@ -41,7 +41,7 @@ from .outputs import (
     remove_results,
     write_json_atomic,
 )
-from .problems import INVALID_REQUEST, SCENE_OVER_LIMIT, TOO_MANY_JOBS, Problem
+from .problems import INVALID_REQUEST, SCENE_OVER_LIMIT, Problem, too_many_jobs
 from .scenes import Admitted, admit, canonical_json, invalid_scene
 
 SWEEP_PROCESS_ID = "tsunami2d-sweep"
@@ -242,9 +242,15 @@ def _point_problem(exc: Problem, params: dict[str, Any], index: int) -> Problem:
 
 
 def submit_sweep(
-    services: Any, owner: str, data: dict[str, Any], rhash: str, idempotency_key: str | None
+    services: Any,
+    owner: str,
+    data: dict[str, Any],
+    rhash: str,
+    idempotency_key: str | None,
+    client: str | None = None,
 ) -> Job:
-    """Create the sweep of an execute request and its points (one transaction)."""
+    """Create the sweep of an execute request and its points (one transaction); ``client``
+    as for :func:`.submission.submit`."""
     from pydantic import ValidationError
 
     import tsunami2d
@@ -347,20 +353,15 @@ def submit_sweep(
             message=f"{len(children)} points queued",
             params={"grid": grid_data, "paths": grid.paths},
             max_unfinished=settings.max_queued_jobs_per_client,
+            client=client,
             children=children,
         )
     except BaseException as exc:
         for target in linked:
             remove_results(target)
         if isinstance(exc, QueueFull):
-            raise Problem(
-                429,
-                "Too many unfinished jobs",
-                f"you have {exc.count} unfinished jobs or sweeps; this service allows "
-                f"{settings.max_queued_jobs_per_client} per client "
-                "(TSUNAMI2D_MAX_QUEUED_JOBS_PER_CLIENT)",
-                type=TOO_MANY_JOBS,
-                headers={"Retry-After": "30"},
+            raise too_many_jobs(
+                exc.count, settings.max_queued_jobs_per_client, client, "jobs or sweeps"
             ) from None
         if isinstance(exc, IdempotencyConflict):
             raise

@@ -71,10 +71,13 @@ async def test_invalid_scenes_give_422_with_locations(settings: Settings) -> Non
         locs = [e["loc"] for e in doc["errors"]]
         assert ["inputs", "scene", "materials", "water", "normal_stiffness"] in locs
 
-        r = await c.post("/processes/tsunami2d/execution", content=b"{not json")
+        as_json = {"Content-Type": "application/json"}
+        r = await c.post("/processes/tsunami2d/execution", content=b"{not json", headers=as_json)
         assert r.status_code == 400 and r.json()["type"] == "/problems/invalid-request"
         r = await c.post(
-            "/processes/tsunami2d/execution", content=b'{"inputs": {"scene": {"thickness": NaN}}}'
+            "/processes/tsunami2d/execution",
+            content=b'{"inputs": {"scene": {"thickness": NaN}}}',
+            headers=as_json,
         )
         assert r.status_code == 400
         r = await c.post("/processes/tsunami2d/execution", json={"scene": BOX})
@@ -151,7 +154,11 @@ async def test_limits_before_queueing(tmp_path: Any) -> None:
             for _ in range(10):
                 yield b" " * 1000
 
-        r = await c.post("/processes/tsunami2d/execution", content=chunks())
+        r = await c.post(
+            "/processes/tsunami2d/execution",
+            content=chunks(),
+            headers={"Content-Type": "application/json"},
+        )
         assert r.status_code == 413
         assert (await c.get("/jobs")).json()["jobs"] == []
 

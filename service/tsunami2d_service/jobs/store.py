@@ -63,8 +63,9 @@ CREATE INDEX IF NOT EXISTS jobs_owner ON jobs(owner, created);
 CREATE INDEX IF NOT EXISTS jobs_scene ON jobs(scene_hash, status);
 """
 
-#: Columns added after the first schema (sweeps): added to an older table when it is opened.
-_ADDED_COLUMNS = {"parent": "TEXT", "point": "INTEGER", "params": "TEXT"}
+#: Columns added after the first schema (sweeps; the submitting client's address): added to
+#: an older table when it is opened.
+_ADDED_COLUMNS = {"parent": "TEXT", "point": "INTEGER", "params": "TEXT", "client": "TEXT"}
 _ADDED_INDEXES = "CREATE INDEX IF NOT EXISTS jobs_parent ON jobs(parent, point);"
 #: The process whose rows the scheduler runs; other processes' rows (sweeps) are settled from
 #: their children.
@@ -98,6 +99,7 @@ class Job:
     parent: str | None = None  # the sweep a point belongs to
     point: int | None = None  # its index in the sweep
     params: dict[str, Any] | None = None  # its parameter values (dotted path -> value)
+    client: str | None = None  # the submitter's address, kept when auth is off (its quota)
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> Job:
@@ -326,13 +328,15 @@ class JobStore:
         parent: str | None = None,
         point: int | None = None,
         params: dict[str, Any] | None = None,
+        client: str | None = None,
         children: Sequence[dict[str, Any]] = (),
     ) -> Job:
         """Add a job. Raises :class:`IdempotencyConflict` if the owner already used the key,
-        and :class:`QueueFull` if ``max_unfinished`` is given and the owner already has that
-        many unfinished jobs (checked in the same transaction; the points of a sweep are not
-        counted, their sweep is). ``children``: keyword dicts of further rows (a sweep's
-        points) inserted in the same transaction."""
+        and :class:`QueueFull` if ``max_unfinished`` is given and the owner (with ``client``:
+        the owner's jobs from that client address) already has that many unfinished jobs
+        (checked in the same transaction; the points of a sweep are not counted, their sweep
+        is). ``children``: keyword dicts of further rows (a sweep's points) inserted in the
+        same transaction."""
         row = {
             k: v
             for k, v in locals().items()
@@ -343,8 +347,9 @@ class JobStore:
                 if max_unfinished is not None and status in UNFINISHED:
                     n = db.execute(
                         "SELECT COUNT(*) FROM jobs WHERE owner = ? "
-                        "AND status IN ('accepted', 'running') AND parent IS NULL",
-                        (owner,),
+                        "AND status IN ('accepted', 'running') AND parent IS NULL"
+                        + ("" if client is None else " AND client = ?"),
+                        (owner,) if client is None else (owner, client),
                     ).fetchone()[0]
                     if n >= max_unfinished:
                         raise QueueFull(int(n))
@@ -372,8 +377,8 @@ class JobStore:
             "INSERT INTO jobs (id, owner, process_id, status, scene, scene_hash, "
             "engine_version, idempotency_key, request_hash, progress, message, created, "
             "started, finished, updated, reused_from, estimate, outputs, attempt, parent, "
-            "point, params) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            "point, params, client) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             (
                 r["job_id"],
                 r["owner"],
@@ -397,6 +402,7 @@ class JobStore:
                 r.get("parent"),
                 r.get("point"),
                 _dumps(r.get("params")),
+                r.get("client"),
             ),
         )
 

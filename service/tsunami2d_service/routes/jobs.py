@@ -16,6 +16,9 @@ from ..views import link, status_info
 
 router = APIRouter(tags=["Jobs"])
 
+#: SQLite's INTEGER is 64-bit: a larger OFFSET cannot even be bound (OverflowError).
+MAX_OFFSET = 2**63 - 1
+
 Status = Literal["accepted", "running", "successful", "failed", "dismissed"]
 ProcessIDs = Annotated[
     list[str] | None, Query(alias="processID", description="only jobs of these processes")
@@ -44,8 +47,8 @@ def list_jobs(
     services: ServicesDep,
     owner: OwnerDep,
     status: Annotated[list[Status] | None, Query(description="only jobs in these states")] = None,
-    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000, description="1 to 1000")] = 100,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET, description="0 to 2**63 - 1")] = 0,
     process_id: ProcessIDs = None,
 ) -> dict[str, Any]:
     jobs = services.store.list_jobs(owner, status or (), limit, offset, process_id or ())

@@ -10,7 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from ..deps import OwnerDep, ServicesDep
-from ..problems import REQUEST_TOO_LARGE, Problem, no_such_process
+from ..problems import REQUEST_TOO_LARGE, UNSUPPORTED_MEDIA_TYPE, Problem, no_such_process
 from ..submission import submit
 from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID
 from ..views import JSON, OGC_REL, PROCESS_ID, base_url, link, status_info
@@ -33,7 +33,7 @@ OUTPUTS = {
         JSON,
     ),
     "gauges": ("Free-surface elevation at the gauges: maxima and time series (m)", JSON),
-    "energy": ("Energy budget: kinetic, potential, elastic, dissipated, input (J)", JSON),
+    "energy": ("Energy budget: kinetic, potential, elastic, dissipated, input, removed (J)", JSON),
     "plan": ("The physics plan (each term on or off, with its reason) and the cost estimate", JSON),
     "hdf5": (
         "The engine's HDF5 result file (H5MD layout, docs/results-format.md)",
@@ -213,6 +213,28 @@ _EXECUTE_BODY = {
 }
 
 
+def _check_content_type(request: Request) -> None:
+    """415 unless the body is declared JSON. Not a formality: a browser sends text/plain,
+    form and untyped bodies cross-origin without a CORS preflight, so accepting them would
+    let any web page create jobs from a visitor's browser when auth is off."""
+    declared = request.headers.get("content-type")
+    media = (declared or "").split(";", 1)[0].strip().lower()
+    if media != JSON:
+        got = f"Content-Type is {declared!r}" if declared else "the request has no Content-Type"
+        raise Problem(
+            415,
+            "Unsupported media type",
+            f"{got}; send the body as JSON with Content-Type: application/json",
+            type=UNSUPPORTED_MEDIA_TYPE,
+            headers={"Accept-Post": JSON},
+        )
+
+
+def client_address(request: Request) -> str:
+    """The peer address (a proxy in front makes it the proxy's)."""
+    return request.client.host if request.client is not None else "unknown"
+
+
 async def _read_body(request: Request, limit: int) -> bytes:
     length = request.headers.get("content-length")
     too_large = Problem(
@@ -243,6 +265,7 @@ async def _read_body(request: Request, limit: int) -> bytes:
         200: {"description": "the job created earlier with the same Idempotency-Key and body"},
         409: {"description": "Idempotency-Key reused with another body"},
         413: {"description": "request body too large"},
+        415: {"description": "the body is not declared application/json"},
         422: {"description": "invalid scene (pydantic error locations) or over a limit"},
         429: {"description": "too many unfinished jobs for this client"},
     },
@@ -256,8 +279,14 @@ async def execute(
     prefer: Annotated[str | None, Header()] = None,
 ) -> JSONResponse:
     _check(processID)
+    _check_content_type(request)
     body = await _read_body(request, services.settings.max_request_bytes)
-    result = await run_in_threadpool(submit, services, owner, body, idempotency_key, processID)
+    # Without keys every client is the one owner 'anonymous'; the queue quota then counts
+    # per address, so that one client cannot fill the queue for all.
+    client = None if services.settings.auth_enabled else client_address(request)
+    result = await run_in_threadpool(
+        submit, services, owner, body, idempotency_key, processID, client
+    )
     job = result.job
     headers = {"Location": f"{base_url(request)}/jobs/{job.id}"}
     if prefer is not None and "respond-async" in prefer:

@@ -8,6 +8,8 @@ The API process never opens the HDF5 file: it streams it.
 from __future__ import annotations
 
 import json
+import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -25,13 +27,21 @@ from ..outputs import (
     runup_csv,
     wall_forces_csv,
 )
-from ..problems import NO_SUCH_OUTPUT, PROBLEM_JSON, Problem, job_dismissed, result_not_ready
+from ..problems import (
+    NO_SUCH_OUTPUT,
+    PROBLEM_JSON,
+    Problem,
+    job_dismissed,
+    result_damaged,
+    result_not_ready,
+)
 from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID, sweep_csv
 from ..views import JSON, failure, link
 from .jobs import find_job
 from .processes import OUTPUTS, SWEEP_OUTPUT_TITLES
 
 router = APIRouter(tags=["Results"])
+log = logging.getLogger("tsunami2d_service")
 
 Format = Literal["json", "csv"]
 OGC_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
@@ -56,7 +66,9 @@ def _finished(services: ServicesDep, owner: str, job_id: str, allow_failed: bool
     return job
 
 
-def _file(services: ServicesDep, job: Job, output: str) -> Path:
+def _file(services: ServicesDep, job: Job, output: str, name: str | None = None) -> Path:
+    """The file of ``output`` (or its companion ``name``), which must be there: 404 if the
+    scene did not record the output, 500 result-damaged if it did and the file is gone."""
     if job.outputs is not None and output not in job.outputs:
         raise Problem(
             404,
@@ -65,11 +77,38 @@ def _file(services: ServicesDep, job: Job, output: str) -> Path:
             "(see outputs in the scene)",
             type=NO_SUCH_OUTPUT,
         )
-    return services.scheduler.job_dir(job.id) / OUTPUT_FILES[output]
+    path = services.scheduler.job_dir(job.id) / (name or OUTPUT_FILES[output])
+    if not path.is_file():
+        if job.outputs is None:  # no manifest recorded: the output may never have existed
+            raise Problem(
+                404, "No such output", f"job {job.id} has no {output!r} output", type=NO_SUCH_OUTPUT
+            )
+        log.error("job %s: %s of output %r is missing", job.id, path, output)
+        raise result_damaged(job.id, output, f"{path.name} is missing")
+    return path
 
 
 def _json_file(path: Path) -> FileResponse:
     return FileResponse(path, media_type=JSON)
+
+
+def _load(job: Job, output: str, path: Path) -> Any:
+    """A stored JSON file, or 500 result-damaged if it cannot be read."""
+    try:
+        return read_json(path)
+    except (OSError, ValueError) as exc:  # truncated, garbage, gone since the check
+        log.error("job %s: %s of output %r cannot be read: %s", job.id, path, output, exc)
+        raise result_damaged(job.id, output, f"{path.name} cannot be read") from None
+
+
+def _converted(job: Job, output: str, path: Path, convert: Callable[[Any], Any]) -> Any:
+    """``convert`` of a stored JSON file; a file of the wrong shape is damaged too."""
+    data = _load(job, output, path)
+    try:
+        return convert(data)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        log.error("job %s: %s of output %r has the wrong shape: %r", job.id, path, output, exc)
+        raise result_damaged(job.id, output, f"{path.name} has the wrong shape") from None
 
 
 @router.get("/jobs/{jobID}/results", summary="Links to the outputs of a successful job")
@@ -111,9 +150,10 @@ def runup(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    path = _file(services, _finished(services, owner, jobID), "runup")
+    job = _finished(services, owner, jobID)
+    path = _file(services, job, "runup")
     if format == "csv":
-        return Response(runup_csv(read_json(path)), media_type=CSV)
+        return Response(_converted(job, "runup", path, runup_csv), media_type=CSV)
     return _json_file(path)
 
 
@@ -129,17 +169,23 @@ def wall_forces(
     format: Format = "json",
 ) -> Response:
     job = _finished(services, owner, jobID)
-    path = _file(services, job, "wall-forces")
-    series_path = path.with_name(SERIES_FILES["wall-forces"])
     if format == "csv":
-        return Response(wall_forces_csv(read_json(series_path)), media_type=CSV)
+        series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
+        return Response(
+            _converted(job, "wall-forces", series_path, wall_forces_csv), media_type=CSV
+        )
+    path = _file(services, job, "wall-forces")
     if not series:
         return _json_file(path)
-    doc = read_json(path)
-    ts = read_json(series_path)["structures"]
-    for name, entry in doc["structures"].items():
-        entry["series"] = ts.get(name)
-    return JSONResponse(doc, media_type=JSON)
+    series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
+    ts = _converted(job, "wall-forces", series_path, lambda d: dict(d["structures"]))
+
+    def with_series(doc: Any) -> Any:
+        for name, entry in doc["structures"].items():
+            entry["series"] = ts.get(name)
+        return doc
+
+    return JSONResponse(_converted(job, "wall-forces", path, with_series), media_type=JSON)
 
 
 @router.get(
@@ -152,9 +198,10 @@ def gauges(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    path = _file(services, _finished(services, owner, jobID), "gauges")
+    job = _finished(services, owner, jobID)
+    path = _file(services, job, "gauges")
     if format == "csv":
-        return Response(gauges_csv(read_json(path)), media_type=CSV)
+        return Response(_converted(job, "gauges", path, gauges_csv), media_type=CSV)
     return _json_file(path)
 
 
@@ -193,11 +240,14 @@ def hdf5(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
         if job.status == "failed":
             doc = failure(job)
             return JSONResponse(doc, status_code=500, media_type=PROBLEM_JSON)
+        if job.outputs is not None and "hdf5" in job.outputs:  # it was there when it finished
+            log.error("job %s: %s is missing", job.id, path)
+            raise result_damaged(job.id, "hdf5", f"{RESULT_FILE} is missing")
         raise Problem(404, "No such output", f"job {job.id} has no HDF5 file", type=NO_SUCH_OUTPUT)
     return FileResponse(path, media_type="application/x-hdf5", filename=f"{job.id}.h5")
 
 
-def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> Path:
+def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> tuple[Job, Path]:
     job = _finished(services, owner, job_id)
     if job.process_id != SWEEP_PROCESS_ID or output not in (job.outputs or []):
         raise Problem(
@@ -207,7 +257,7 @@ def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> 
             + (" (it is not a sweep)" if job.process_id != SWEEP_PROCESS_ID else ""),
             type=NO_SUCH_OUTPUT,
         )
-    return services.scheduler.job_dir(job.id) / SWEEP_OUTPUTS[output]
+    return job, _file(services, job, output, SWEEP_OUTPUTS[output])
 
 
 @router.get(
@@ -220,9 +270,9 @@ def sweep_table(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    path = _sweep_file(services, owner, jobID, "sweep")
+    job, path = _sweep_file(services, owner, jobID, "sweep")
     if format == "csv":
-        return Response(sweep_csv(read_json(path)), media_type=CSV)
+        return Response(_converted(job, "sweep", path, sweep_csv), media_type=CSV)
     return _json_file(path)
 
 
@@ -233,4 +283,5 @@ def sweep_table(
     responses={200: {"content": {"image/png": {}}}},
 )
 def sweep_plot(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
-    return FileResponse(_sweep_file(services, owner, jobID, "sweep-plot"), media_type="image/png")
+    _, path = _sweep_file(services, owner, jobID, "sweep-plot")
+    return FileResponse(path, media_type="image/png")
