@@ -69,3 +69,26 @@ def test_watchdog_diagnoses() -> None:
     m.fvx[i] = np.nan
     with pytest.raises(SphWatchdogError, match="non-finite vx"):
         m.check()
+
+
+def test_the_fill_keeps_dp_over_2_off_every_wall() -> None:
+    """Water filling a polygon whose sloped side is a beach quad's face: no particle starts
+    closer than dp/2 to the quad (a lattice particle nearer than the wall particles' spacing
+    is thrown off at t = 0); an axis-aligned tank keeps its full lattice (the rows lie dp/2
+    from its walls)."""
+    from tsunami2d.sph.model import SphModel, SphParams
+    from tsunami2d.sph.walls import depth_in_quads
+
+    dp = 0.05
+    p = SphParams(dp=dp, c0=20.0)
+    beach = [[1.0, -0.3], [3.0, -0.3], [3.0, 1.0], [1.0, 0.0]]  # face from (1, 0) to (3, 1)
+    bed = [[-0.3, -0.3], [1.0, -0.3], [1.0, 0.0], [-0.3, 0.0]]
+    wall = [[-0.3, 0.0], [0.0, 0.0], [0.0, 1.0], [-0.3, 1.0]]
+    water = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.5), (0.0, 0.5)]
+    m = SphModel.from_polygons(p, [water], [bed, wall, beach])
+    depth = depth_in_quads(m.fx, m.fy, np.array([bed, wall, beach], dtype=float))
+    assert depth.max() <= -0.5 * dp * (1 - 1e-6)
+    full = 0.75 / dp**2  # the polygon's area over dp^2: 300
+    assert 0.9 * full < m.n_fluid < full  # measured 290: ten along the slope left out
+    tank = SphModel.from_polygons(p, [[(0, 0), (1, 0), (1, 0.5), (0, 0.5)]], [bed, wall])
+    assert tank.n_fluid == 200

@@ -184,14 +184,20 @@ class SphModel:
         quads: np.ndarray | Sequence[Sequence[Sequence[float]]],
         motion: Motion | None = None,
     ) -> SphModel:
-        """Model with the fluid filling the given polygons (setup.fill_polygon), at rest."""
+        """Model with the fluid filling the given polygons (setup.fill_polygon), at rest.
+        Particles closer than dp/2 to a quad are left out: a lattice meets a sloped or
+        off-lattice wall anywhere, and a particle nearer to its face than the wall particles'
+        own spacing is thrown off it at t = 0 (an axis-aligned tank, whose lattice lies dp/2
+        from its walls, keeps every particle)."""
         g = math.hypot(*params.gravity)
         parts = [
             fill_polygon(np.asarray(poly), params.dp, params.rho0, params.c0, g)
             for poly in fluid_polygons
         ]
         x, y, rho, m = (np.concatenate([q[i] for q in parts]) for i in range(4))
-        return cls(params, x, y, rho, m, quads, motion)
+        corners = walls.check_quads(np.asarray(quads, dtype=np.float64))
+        clear = walls.depth_in_quads(x, y, corners) < -0.5 * params.dp * (1 - 1e-6)
+        return cls(params, x[clear], y[clear], rho[clear], m[clear], quads, motion)
 
     # ---------------------------------------------------------------- bookkeeping
     @property

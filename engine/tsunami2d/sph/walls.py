@@ -33,6 +33,22 @@ def check_quads(quads: np.ndarray) -> np.ndarray:
     return q
 
 
+def depth_in_quads(px: np.ndarray, py: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """For each point [m], the largest over the quads of its signed depth inside the quad:
+    the least signed distance to the quad's edge lines (positive inside, -distance to the
+    nearest face outside it; beyond a corner, minus the larger of the two edge distances,
+    which is at most the true distance). (n,) [m]; -inf without quads."""
+    out = np.full(px.shape, -np.inf)
+    for c in np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2):
+        d = np.full(px.shape, np.inf)
+        for k in range(4):
+            a, b = c[k], c[(k + 1) % 4]
+            e = b - a
+            d = np.minimum(d, ((px - a[0]) * -e[1] + (py - a[1]) * e[0]) / math.hypot(*e))
+        out = np.maximum(out, d)
+    return out
+
+
 def quad_centres(quads: np.ndarray) -> np.ndarray:
     """Reference centre of each quad: the mean of its 4 corners, (nq, 2) [m]."""
     return np.asarray(quads, dtype=np.float64).reshape(-1, 4, 2).mean(axis=1)
