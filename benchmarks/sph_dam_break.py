@@ -61,6 +61,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--hydrostatic", action="store_true")
+    ap.add_argument("--slip", choices=["free", "no"], default="free",
+                    help="wall condition of the viscous term (the accuracy run)")  # fmt: skip
     ap.add_argument("--throughput-only", action="store_true", help="skip the accuracy run")
     ap.add_argument("--tau-dev", type=float, default=1.0, help="t sqrt(g/H) of the timed state")
     a = ap.parse_args()
@@ -72,7 +74,7 @@ def main() -> None:
     tiny.quad_loads()
     print(f"compile (or cache load) time: {time.perf_counter() - t0:.2f} s")
     for r in a.h_over_dp:
-        m = cases.dam_break(h_over_dp=r)
+        m = cases.dam_break(h_over_dp=r, slip=a.slip)
         if a.throughput_only:
             print(f"H/dp = {r}: {m.n_fluid} fluid, {m.n_wall} wall particles")
             dev = cases.dam_break(h_over_dp=r)
