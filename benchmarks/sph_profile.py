@@ -25,7 +25,8 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tsunami2d.analysis import validation_sph as cases  # noqa: E402
-from tsunami2d.sph import cells, forces, integrate  # noqa: E402
+from tsunami2d.grid import cells  # noqa: E402
+from tsunami2d.sph import forces, integrate  # noqa: E402
 
 
 def timed(

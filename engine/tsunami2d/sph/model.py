@@ -10,7 +10,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from tsunami2d.sph import cells, forces, integrate, walls
+from tsunami2d.grid import cells
+from tsunami2d.sph import forces, integrate, walls
 from tsunami2d.sph.kernel import wendland_w
 from tsunami2d.sph.setup import fill_polygon
 

@@ -1,4 +1,5 @@
-"""Cell-sorted particles and Verlet neighbour lists (CSR), deterministic gather formulation.
+"""Fixed-radius cell lists (the SPH water's): cell-sorted particles and Verlet neighbour lists
+(CSR), deterministic gather formulation. The disc lists, with their radii: grid/neighbors.py.
 
 On each rebuild the particles are counting-sorted by cell (cell size = list radius 2h + skin
 divided by `reach`, so the (2 reach + 1)^2 block of cells around a particle holds every
