@@ -175,7 +175,8 @@ def write_report(rows: list[dict[str, Any]]) -> None:
             continue
         lines += ["", f"## {case}", "", f"Error: {what}.", ""]
         lines.append(
-            "| parameters | discs | SPH particles | steps | wall s | peak MB | error | extra |"
+            "| parameters | discs | SPH particles | steps | wall s (of it compile) | peak MB "
+            "| error | extra |"
         )
         lines.append("|---|---|---|---|---|---|---|---|")
         for r in sel:
@@ -191,7 +192,8 @@ def write_report(rows: list[dict[str, Any]]) -> None:
             }  # fmt: skip
             lines.append(
                 f"| {json.dumps(r['params'])} | {r['n_discs']} | {r.get('n_sph', 0)} | "
-                f"{r['steps']} | {r['wall']:.1f} | {r['peak_rss_mb']:.0f} | {r['error']:.3f} "
+                f"{r['steps']} | {r['wall']:.1f} ({r.get('compile', 0.0):.1f}) | "
+                f"{r['peak_rss_mb']:.0f} | {r['error']:.3f} "
                 f"| {extra} |"
             )
         key = {"dam_break": "width_over_radius", "ritter": "depth_over_radius",
