@@ -8,6 +8,7 @@ law and his laboratory figure, the error against the laboratory, wall time and d
 9.5 minutes on the 2-core project machine.
 
     OMP_WAIT_POLICY=PASSIVE NUMBA_NUM_THREADS=1 python benchmarks/runup_synolakis.py [--quick]
+    python benchmarks/runup_synolakis.py --sph 10 20    # SPH water at H/d = 0.3 instead
 """
 
 from __future__ import annotations
@@ -45,17 +46,26 @@ def run_point(kwargs: dict[str, Any], work: pathlib.Path) -> tuple[V.Runup, floa
     tsunami2d.simulate(scene, path)
     wall = time.perf_counter() - t0
     res = tsunami2d.open_result(path)
-    assert res.disc_radius is not None
-    return V.measure_runup(res), wall, int(res.disc_radius.size)
+    assert res.frames is not None
+    n = res.disc_radius.size if res.disc_radius is not None else res.frames.sph_position.shape[1]
+    return V.measure_runup(res), wall, int(n)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only H / d = 0.3 at d / r = 10")
+    ap.add_argument("--sph", type=float, nargs="+", metavar="D_OVER_DP",
+                    help="instead: SPH water at H / d = 0.3 at these d / dp (the d/r column "
+                    "then shows sqrt(pi) d / dp, and 'discs' the particles)")  # fmt: skip
     args = ap.parse_args()
     points: list[tuple[str, dict[str, Any]]] = []
     skipped: list[str] = []
-    for n in RESOLUTIONS if not args.quick else RESOLUTIONS[:1]:
+    if args.sph:
+        points = [(f"SPH, d/dp = {n:g}", {"model": "sph", "depth_over_dp": n, "wave_height": 0.3})
+                  for n in args.sph]  # fmt: skip
+    for n in RESOLUTIONS if not (args.quick or args.sph) else RESOLUTIONS[:1]:
+        if args.sph:
+            break
         for h, r_lab in V.SYNOLAKIS_LAB:
             if args.quick and h != 0.3:
                 continue
@@ -72,7 +82,7 @@ def main() -> None:
                 )
                 continue
             points.append(("polydisperse", {"depth_over_radius": n, "wave_height": float(h)}))
-    if not args.quick:
+    if not (args.quick or args.sph):
         for label, kw in VARIANTS:
             points.append((label, {"depth_over_radius": 10.0, "wave_height": 0.3, **kw}))
 
@@ -84,8 +94,12 @@ def main() -> None:
     print("|" + " --- |" * 12)
     with tempfile.TemporaryDirectory() as tmp:
         # Compile (or load) the kernels first, so that no row's wall time includes it.
-        warm = V.solitary_beach(10.0)
-        warm["run"].update(duration=0.01, turn_on={"skip": True})
+        if args.sph:
+            warm = V.solitary_beach(model="sph", depth_over_dp=5.0)
+            warm["run"].update(duration=0.01)
+        else:
+            warm = V.solitary_beach(10.0)
+            warm["run"].update(duration=0.01, turn_on={"skip": True})
         tsunami2d.simulate(warm, pathlib.Path(tmp) / "warm.h5")
     total = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:

@@ -57,3 +57,15 @@ def test_sph_long_wave_travels_at_the_simple_wave_speed(tmp_path: pathlib.Path) 
                                gauges=(5.0, 15.0))  # fmt: skip
     m = V.measure_celerity(run(scene, tmp_path))
     assert abs(m.speed_ratio / m.reference_ratio - 1.0) < 0.03, m
+
+
+def test_the_solitary_beach_builds_with_sph_water() -> None:
+    """The run-up flume with SPH water is a valid scene (benchmarks/runup_synolakis.py --sph
+    runs it: too long for the suite): SPH planned, the walls thick enough for the kernel, the
+    estimate's particle count that of the water polygon's area."""
+    from tsunami2d.analysis import validation_runup as R
+
+    scene = tsunami2d.parse_scene(R.solitary_beach(model="sph", depth_over_dp=10))
+    assert tsunami2d.plan(scene)["sph_water"]
+    e = tsunami2d.estimate(scene)
+    assert 1700 < e.n_sph_particles < 1900  # measured 1808 (1708 kept after the dp/2 clearance)

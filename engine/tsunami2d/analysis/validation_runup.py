@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from tsunami2d.analysis.validation import G, _box, _materials, _p
+from tsunami2d.analysis.validation import WATER_DENSITY, G, _box, _materials, _p, _particles
 from tsunami2d.results.reader import Result
 
 #: cot beta of Synolakis' laboratory beach.
@@ -110,6 +110,8 @@ def solitary_beach(
     flat_length: float | None = None,
     seed: int = 0,
     contact_damping: float = 0.05,
+    model: str = "discs",
+    depth_over_dp: float = 20.0,
 ) -> dict[str, Any]:
     """A solitary wave of ``wave_height`` H / d, made by a piston at x = 0, running up a plane
     beach of slope 1 : ``cot_beta`` in water of still (settled) ``depth`` d (m), with
@@ -124,7 +126,12 @@ def solitary_beach(
     rises to ``beach_top`` d above still water. Gauges at the middle of the flat stretch (past
     the stroke) and at the toe; the run-up recorder on the beach. The contact damping is 0.05
     of critical, not the 0.5 of the other cases: at 0.5 the gauge saw less than half the wave
-    (H / d 0.077 against 0.172 at d / r = 10, target 0.3; benchmarks/runup_synolakis.py)."""
+    (H / d 0.077 against 0.172 at d / r = 10, target 0.3; benchmarks/runup_synolakis.py).
+
+    ``model="sph"``: SPH water of spacing d / ``depth_over_dp``, at rest and hydrostatic at
+    t = 0 (no settling, no turn-on), walls at least 5 dp thick, free-slip beach."""
+    if model == "sph":
+        settling = 0.0
     d = depth
     r = d / depth_over_radius
     H = wave_height * d
@@ -153,7 +160,9 @@ def solitary_beach(
     water = [[0.0, 0.0], [x_toe, 0.0], [x_shore, d], [x_toe, d_fill], [0.0, d_fill]]
     if settling == 0.0:
         water = [[0.0, 0.0], [x_toe, 0.0], [x_shore, d], [0.0, d]]
-    return {
+    # The bed and the piston as thick as an SPH wall needs (5 dp at h = 2 dp).
+    t = max(0.2 * d, 5.0 * d / depth_over_dp) if model == "sph" else 0.2 * d
+    scene: dict[str, Any] = {
         "name": "solitary_beach",
         "description": f"{TARGET_TAG}{H!r} m in still depth {d!r} m",
         "materials": _materials(r, d, sound_ratio),
@@ -163,11 +172,11 @@ def solitary_beach(
                     "fill": {"polygon": water, "radius": r, "packing": packing,
                              "polydispersity": _p(packing, polydispersity), "seed": seed}}],
         "elements": [
-            {"name": "bed", "material": "wall", "corners": _box(-1.0 * d, -0.2 * d, x_toe, 0)},
+            {"name": "bed", "material": "wall", "corners": _box(-1.0 * d, -t, x_toe, 0)},
             {"name": "piston", "material": "wall",
-             "corners": _box(-0.2 * d, 0, 0, d_fill + 1.5 * d)},
+             "corners": _box(-t, 0, 0, d_fill + 1.5 * d)},
             {"name": "beach", "material": "wall", "role": "structure",
-             "corners": [[x_toe, -0.2 * d], [x_top, -0.2 * d], [x_top, y_top], [x_toe, 0.0]]},
+             "corners": [[x_toe, -t], [x_top, -t], [x_top, y_top], [x_toe, 0.0]]},
         ],
         "disturbances": [{"kind": "motion", "elements": ["piston"], "quantity": "displacement",
                           "table": [(float(t), float(x), 0.0) for t, x in piston]}],
@@ -179,6 +188,17 @@ def solitary_beach(
                     "gauges": {"x": gauges},
                     "frames": {"interval": duration, "velocity": False}},
     }  # fmt: skip
+    if model == "sph":
+        body = scene["bodies"][0]
+        body["model"] = "sph"
+        body["sph"] = {"spacing": d / depth_over_dp}
+        body["fill"] = {"polygon": water}
+        scene["materials"]["water"] = {"density": WATER_DENSITY}
+        scene.pop("damping")
+        scene.pop("domain")
+        for key in ("turn_on", "safety_factor"):
+            scene["run"].pop(key)
+    return scene
 
 
 @dataclass
@@ -190,7 +210,7 @@ class Runup:
     wave_height: float  # measured H / d at the flat-stretch gauge
     target_height: float  # H / d the piston was driven for (relative to the settled d)
     depth: float  # m, settled still depth over the flat stretch
-    depth_over_radius: float  # settled d / r (largest radius)
+    depth_over_radius: float  # settled d / r (largest radius; SPH: r = dp / sqrt(pi))
 
 
 def _smooth(a: np.ndarray, n: int = 5) -> np.ndarray:
@@ -212,13 +232,12 @@ def measure_runup(res: Result) -> Runup:
       five samples (a gauge reads the top of discs, rough at the scale of r), as
       tsunami2d.analysis.validation.measure_celerity does.
     """
-    assert res.frames is not None and res.disc_mass is not None and res.gauges is not None
-    assert res.disc_radius is not None
+    assert res.frames is not None and res.gauges is not None
     scene = res.scene
     gx = np.asarray(res.gauges.x)
     x_toe = float(scene["elements"][0]["corners"][1][0])
-    pos = res.frames.position[0]
-    m = res.disc_mass
+    frames, radius, m = _particles(res)
+    pos = frames[0]
     flat = (pos[:, 0] > gx[0]) & (pos[:, 0] < x_toe)
     d = 2.0 * float(np.sum(m[flat] * pos[flat, 1]) / m[flat].sum())
 
@@ -237,5 +256,5 @@ def measure_runup(res: Result) -> Runup:
     # The target H (m) the builder wrote into the description.
     desc = str(scene.get("description", ""))
     target = float(desc[len(TARGET_TAG) :].split()[0]) if desc.startswith(TARGET_TAG) else math.nan
-    r = float(np.max(res.disc_radius))
+    r = float(np.max(radius))
     return Runup((peak - rest) / d, peak / d, wave / d, target / d, d, d / r)
