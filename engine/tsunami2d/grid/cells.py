@@ -129,6 +129,25 @@ def max_displacement2(x, y, x0, y0):  # type: ignore[no-untyped-def]
     return m
 
 
+@jit()
+def count_within(x, y, start, nbr, r2):  # type: ignore[no-untyped-def]
+    """For each particle, how many of its listed neighbours (CSR start/nbr) lie closer than
+    sqrt(r2) [m]: (n,) int64. One pass over the lists (numpy's gather-and-compare took 4 ms
+    a sample for 2000 particles, a quarter of an SPH scene's run)."""
+    n = x.shape[0]
+    out = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            if dx * dx + dy * dy < r2:
+                c += 1
+        out[i] = c
+    return out
+
+
 def grid(
     x: np.ndarray, y: np.ndarray, cs: float, max_cells: int = 50_000_000
 ) -> tuple[float, float, float, int, int]:

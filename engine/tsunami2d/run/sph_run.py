@@ -51,11 +51,7 @@ def _corners(m: SphModel, setup: SphWaterSetup) -> np.ndarray:
 
 def _body(m: SphModel) -> np.ndarray:
     """Mask of the fluid particles that belong to the water body (not spray)."""
-    s2 = 4.0 * m.params.h**2
-    owner = np.repeat(np.arange(m.n_fluid), np.diff(m.ff_start).astype(np.int64))
-    nbr = m.ff_nbr.astype(np.int64)
-    d2 = (m.fx[owner] - m.fx[nbr]) ** 2 + (m.fy[owner] - m.fy[nbr]) ** 2
-    return np.bincount(owner[d2 < s2], minlength=m.n_fluid) >= MIN_NEIGHBOURS
+    return m.neighbour_counts() >= MIN_NEIGHBOURS
 
 
 def _near(m: SphModel, corners: np.ndarray, elements: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -269,6 +265,7 @@ def warm_up_sph() -> float:
     m.step(2)
     m.energies()
     m.wall_forces()
+    m.neighbour_counts()
     return time.perf_counter() - t0
 
 

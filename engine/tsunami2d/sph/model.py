@@ -171,6 +171,8 @@ class SphModel:
         self.mumax = np.zeros(nf)
         self.fvol = np.zeros(nf)  # m / rho (work array of the pair pass)
         self.n_rebuilds = 0
+        self._counts: np.ndarray | None = None  # neighbour_counts of the state _counts_at
+        self._counts_at = (-1, -1)
         self.run_seconds = 0.0
         self.particle_steps = 0
         if motion is not None:
@@ -513,14 +515,19 @@ class SphModel:
     def front(self, min_neighbours: int = 5) -> float:
         """Largest x [m] of a fluid particle that is not spray: one with at least
         min_neighbours fluid neighbours within 2h."""
-        s2 = 4.0 * self.params.h**2
-        owner = np.repeat(np.arange(self.n_fluid), np.diff(self.ff_start).astype(np.int64))
-        d2 = (self.fx[owner] - self.fx[self.ff_nbr]) ** 2 + (
-            self.fy[owner] - self.fy[self.ff_nbr]
-        ) ** 2
-        cnt = np.bincount(owner[d2 < s2], minlength=self.n_fluid)
-        ok = cnt >= min_neighbours
+        ok = self.neighbour_counts() >= min_neighbours
         return float(self.fx[ok].max()) if ok.any() else float("nan")
+
+    def neighbour_counts(self) -> np.ndarray:
+        """Fluid neighbours within 2h of each fluid particle, (n_fluid,): few means spray.
+        Kept for the current step (the gauges and run-up of one sample share it)."""
+        at = (self.n_steps, self.n_rebuilds)  # a rebuild re-sorts the particles
+        if self._counts is None or self._counts_at != at:
+            self._counts = cells.count_within(
+                self.fx, self.fy, self.ff_start, self.ff_nbr, 4.0 * self.params.h**2
+            )
+            self._counts_at = at
+        return self._counts
 
     def initial_order(self) -> np.ndarray:
         """Indices that put the (cell-sorted) fluid arrays back in the order given."""
