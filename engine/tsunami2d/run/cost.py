@@ -274,9 +274,11 @@ def estimate(scene: Any) -> Estimate:
     )
 
 
-#: SPH water: fluid particle-steps per second on one thread (benchmarks/sph_dam_break.py,
-#: H/dp 20-40: 1.4-1.8 M measured) and memory per particle, walls and lists included (KB).
-SPH_PARTICLE_STEPS_PER_S = 1.5e6
+#: SPH water: fluid particle-steps per second of a scene's run on one thread, recorders
+#: included, and memory per particle, walls and lists included (KB). Measured through
+#: simulate (benchmarks/estimate_check.py): 2.0-3.0 M for sloshing and a long wave; a dam break
+#: rebuilds its lists every ~14 steps and ran at 1.35 M, which this under-predicts by ~45 %.
+SPH_PARTICLE_STEPS_PER_S = 2.4e6
 SPH_MEMORY_PER_PARTICLE_KB = 2.0
 #: The adaptive SPH step is CFL h / (c0 + |v|max + ...): the flow's speed taken as 0.1 c0.
 SPH_MACH = 0.1
