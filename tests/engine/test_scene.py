@@ -282,3 +282,20 @@ def test_example_loads_and_is_valid() -> None:
     assert tsunami2d.parse_scene(json.loads(text)) == scene
     si = to_si(scene)
     assert si.materials["water"].unit_weight == pytest.approx(62.4 * LBF / FT**3, rel=1e-12)
+
+
+def test_a_unit_weight_without_gravity_is_refused_at_the_material() -> None:
+    """Zero gravity makes a unit weight meaningless (its density would divide by zero):
+    refused at materials.<name>.unit_weight, with the fix (give the density)."""
+    import pydantic
+
+    scene = {
+        "materials": {"rock": {"unit_weight": 25000.0, "normal_stiffness": 1e8}},
+        "bodies": [{"name": "r", "material": "rock", "role": "rock", "discs": [[0.0, 1.0, 0.1]]}],
+        "run": {"duration": 0.1, "gravity": 0.0},
+    }
+    with pytest.raises(pydantic.ValidationError) as info:
+        tsunami2d.parse_scene(scene)
+    locs = [".".join(str(p) for p in e["loc"]) for e in info.value.errors()]
+    assert "materials.rock.unit_weight" in locs, locs
+    assert "density" in str(info.value)

@@ -124,6 +124,13 @@ def check_scene(scene: Scene) -> Scene:
                         "level) and this polygon has no horizontal top edge at least a disc "
                         "wide: give it one, or use packing 'random' or 'hex'", "fluid")  # fmt: skip
     _check_sph(scene, err)
+    if scene.run.gravity == 0.0:
+        for mat_name, mat in scene.materials.items():
+            if mat.unit_weight is not None:
+                err.add(("materials", mat_name, "unit_weight"),
+                        "a unit weight is weight per volume, and run.gravity is 0: there is "
+                        "no mass to take from it; give the material's density instead",
+                        mat.unit_weight)  # fmt: skip
     for mat_name, mat in scene.materials.items():
         if mat.normal_stiffness is None and mat.bulk_modulus is None:
             users = [b for b in scene.bodies if b.material == mat_name]
