@@ -52,7 +52,9 @@ def main() -> None:
             "sph_particles": s.n_sph_particles,
             "predicted_s": round(e.expected_wall_time, 2),
             "measured_s": round(wall, 2),
-            "ratio": round(e.expected_wall_time / wall, 3),
+            "compile_s": round(s.compile_time, 2),
+            # The estimate is of the run; the first run of a plan compiles its kernels too.
+            "ratio": round(e.expected_wall_time / (wall - s.compile_time), 3),
             "steps_predicted": e.dynamic_steps,
             "steps_actual": s.steps,
             "turn_on_predicted": e.expected_turn_on_steps,
