@@ -368,6 +368,23 @@ def test_single_disc_without_domain_runs() -> None:
     assert tsunami2d.simulate(free_fall_scene(domain=False)).status == "complete"
 
 
+def test_a_switch_turned_on_after_the_list_build_is_refused_not_written_out_of_bounds() -> None:
+    """The step's scratch is sized at the list build for rotation and the energy books; the
+    kernels do not check bounds. Turning either on afterwards (benchmarks/plan_cost.py did)
+    wrote past a 2-column buffer: now the step refuses, and a rebuild makes it right."""
+    from tsunami2d.dem.stepper import Stepper
+    from tsunami2d.planning.terms import make_plan
+
+    si = to_si(parse_scene(box()))
+    s = Stepper(build_model(si), make_plan(si), DT)
+    assert not s.rotate  # a frictionless box: no rotation planned
+    s.rotate = True
+    with pytest.raises(RuntimeError, match="rebuild"):
+        s.advance(1)
+    s._rebuild()
+    s.advance(1)
+
+
 def test_results_do_not_depend_on_the_chunks() -> None:
     """The step's fused pass sweeps contiguous chunks of discs (one per thread), the pairs
     between chunks evaluated first; every disc's force is summed in the same order for any

@@ -377,6 +377,13 @@ class Stepper:
         plan = StepPlan.of(frictional=self.frictional, rotate=self.rotate, damped=p.damped,
                            track=self.track, mass_dashpot=self.mass_dashpot,
                            curved=self.curved)  # fmt: skip
+        # The scratch was sized for the switches at the last list build; the kernels do not
+        # check bounds, so a switch turned on since would write past the buffers' ends.
+        tsum, dsum = self.scratch[1], self.scratch[2]
+        if tsum.shape[1] != (3 if self.rotate else 2) or dsum.shape[0] != (
+            self.n if self.track else 0
+        ):
+            raise RuntimeError("rotate or track changed since the list build: call _rebuild()")
         params = (self.dt, self.model.gravity, p.alpha_global, p.alpha_local,
                   self.model.thickness, self.skin)  # fmt: skip
         switches = (self.frictional, self.frictional_e, p.damped, self.track,
