@@ -259,3 +259,39 @@ def test_a_job_dismissed_while_its_fluid_fill_settles_stops_there(tmp_path: path
     with pytest.raises(Stopped, match="during fill"):
         monitor.progress(Progress("fill", 0.1, 30.0, 100, 0.2, 0.001))
     assert "settling the water fill" in monitor.channel.message
+
+
+def test_a_dead_worker_s_job_is_run_again_while_attempts_are_left(tmp_path: pathlib.Path) -> None:
+    """A worker killed under a job (kill -9, out of memory) used to fail it for good at attempt
+    1 of 2; now the job is queued again, saying which attempt died, and fails with a clear
+    diagnosis only once its attempts are used up. A dismissed job is not brought back."""
+    from concurrent.futures import Future
+
+    from tsunami2d_service.jobs.scheduler import _Run
+
+    s = _settings(tmp_path, restart_policy="rerun", max_attempts=2)
+    store = JobStore(s.db_path)
+    sched = Scheduler(s, store, executor=None)  # type: ignore[arg-type]
+    _add(store, "job")
+    _add(store, "gone")
+
+    def died(job_id: str, attempt: int) -> None:
+        f: Future[object] = Future()
+        f.set_exception(WorkerDied("the worker process ended with exit code -9"))
+        sched._record(_Run(job_id, attempt, f), f)
+
+    store.claim(2)  # both running, attempt 1
+    died("job", 1)
+    job = store.get("job")
+    assert job is not None and job.status == "accepted", job
+    assert "attempt 1 of 2" in job.message and "exit code -9" in job.message
+    [again] = store.claim(1)
+    assert again.id == "job" and again.attempt == 2
+    died("job", 2)
+    job = store.get("job")
+    assert job is not None and job.status == "failed"
+    assert "attempt 2 of 2, none left" in job.message
+    store.dismiss("gone")
+    died("gone", 1)
+    gone = store.get("gone")
+    assert gone is not None and gone.status == "dismissed"

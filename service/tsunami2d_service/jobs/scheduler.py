@@ -36,6 +36,7 @@ from typing import Any
 
 from ..outputs import complete_outputs, remove_results
 from ..settings import Settings
+from .executor import WorkerDied
 from .store import RUN_PROCESS, Job, JobStore
 from .worker import Outcome, Task, run_task
 
@@ -233,12 +234,17 @@ class Scheduler:
                 log.warning("job %s queued again: %s", run.job_id, exc)
             remove_results(self.job_dir(run.job_id))
             return
+        elif isinstance(future.exception(), WorkerDied) and self._retry(run, future.exception()):
+            return
         elif future.exception() is not None:
             exc = future.exception()
+            tries = ""
+            if isinstance(exc, WorkerDied):  # a crash or a kill (out of memory) with no retry left
+                tries = f"; attempt {run.attempt} of {self.settings.max_attempts}, none left"
             outcome = Outcome(
                 "failed",
-                f"failed: the worker stopped unexpectedly ({type(exc).__name__}: {exc})",
-                {"title": "Worker failed", "detail": f"{type(exc).__name__}: {exc}"},
+                f"failed: the worker stopped unexpectedly ({type(exc).__name__}: {exc}){tries}",
+                {"title": "Worker failed", "detail": f"{type(exc).__name__}: {exc}{tries}"},
             )
         else:
             outcome = future.result()
@@ -258,6 +264,23 @@ class Scheduler:
             if job is not None and job.status == "dismissed":
                 remove_results(job_dir)
                 self.store.set_message(run.job_id, "dismissed; the run was stopped")
+
+    def _retry(self, run: _Run, exc: BaseException | None) -> bool:
+        """Queue a job again whose worker died (killed, out of memory, crashed) while attempts
+        are left, as a restart would; True if it was. A dismissed job is not running any more,
+        so it is not queued again."""
+        s = self.settings
+        if s.restart_policy != "rerun" or run.attempt >= s.max_attempts:
+            return False
+        if not self.store.requeue(
+            run.job_id,
+            f"queued again: the worker died ({exc}) during attempt {run.attempt} of "
+            f"{s.max_attempts}",
+        ):
+            return False
+        log.warning("job %s queued again: its worker died (%s)", run.job_id, exc)
+        remove_results(self.job_dir(run.job_id))
+        return True
 
     # -- sweeps -------------------------------------------------------------------------------
     def _settle_sweeps(self) -> None:
