@@ -70,3 +70,19 @@ def get_owner(
 
 
 OwnerDep = Annotated[str, Depends(get_owner)]
+
+
+def may_see_details(
+    request: Request,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> bool:
+    """True when the caller may see the service's internals (auth off, or a valid key):
+    for routes that stay open but show more to a known caller."""
+    try:
+        get_owner(request, credentials)
+    except Problem:
+        return False
+    return True
+
+
+DetailsDep = Annotated[bool, Depends(may_see_details)]

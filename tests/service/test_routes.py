@@ -188,7 +188,11 @@ async def test_auth_and_visibility(tmp_path: Any) -> None:
     bob = {"Authorization": "Bearer bob-key"}
     async with running_app(s, GateExecutor()) as (c, _):
         assert (await c.get("/")).status_code == 200
-        assert (await c.get("/health")).status_code == 200
+        bare = await c.get("/health")  # open for liveness; the internals need a key
+        assert bare.status_code == 200 and set(bare.json()) == {"status", "service_version",
+                                                                "details"}  # fmt: skip
+        full = (await c.get("/health", headers=alice)).json()
+        assert "jobs" in full and "worker_processes" in full
         for path in ("/conformance", "/processes", "/processes/tsunami2d", "/jobs"):
             r = await c.get(path)
             assert r.status_code == 401, path

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 
 from .. import __version__
-from ..deps import OwnerDep, ServicesDep
+from ..deps import DetailsDep, OwnerDep, ServicesDep
 from ..views import JSON, OGC_REL, link
 
 router = APIRouter()
@@ -60,7 +60,7 @@ def conformance(_owner: OwnerDep) -> dict[str, Any]:
     summary="Health (open)",
     responses={503: {"description": "workers not (all) alive"}},
 )
-def health(services: ServicesDep) -> JSONResponse:
+def health(services: ServicesDep, details: DetailsDep) -> JSONResponse:
     s = services
     counts = s.store.counts()
     info = getattr(s.executor, "health", None)
@@ -77,6 +77,13 @@ def health(services: ServicesDep) -> JSONResponse:
     )
     import tsunami2d
 
+    if not details:  # open for liveness probes; every user's counts and the PIDs need a key
+        body_open = {
+            "status": status,
+            "service_version": __version__,
+            "details": "send Authorization: Bearer <API key> for workers, queue and jobs",
+        }
+        return JSONResponse(body_open, status_code=200 if status == "ok" else 503, media_type=JSON)
     body = {
         "status": status,
         "service_version": __version__,
