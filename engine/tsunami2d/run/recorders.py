@@ -146,6 +146,10 @@ class GaugeRecorder:
             if spec.width is not None
             else 2.0 * float(s.r[w].max() if w.any() else s.r.max())
         )
+        self._open(swl, writer)
+
+    def _open(self, swl: float, writer: ResultWriter | None) -> None:
+        """The stations ``self.x`` at still water ``swl`` (m), and their series in the file."""
         self.swl = swl
         self.t: list[float] = []
         self.eta: list[np.ndarray] = []
@@ -156,6 +160,12 @@ class GaugeRecorder:
             )
             writer.write_static("observables/gauges", {"x": self.x}, units={"x": "m"})
             writer.set_attrs("observables/gauges", still_water_level=swl)
+
+    def _append(self, t: float, step: int, eta: np.ndarray) -> None:
+        self.t.append(t)
+        self.eta.append(eta)
+        if self.ts is not None:
+            self.ts.append(step, t, eta)
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         w = s.role == WATER
@@ -168,10 +178,7 @@ class GaugeRecorder:
         for g in range(self.x.size):  # one slice per station, not per disc
             if hi[g] > lo[g]:
                 eta[g] = ts[lo[g] : hi[g]].max() - self.swl
-        self.t.append(t)
-        self.eta.append(eta)
-        if self.ts is not None:
-            self.ts.append(step, t, eta)
+        self._append(t, step, eta)
 
     def summary(self) -> dict[str, Any]:
         a = np.asarray(self.eta).reshape(-1, self.x.size)
@@ -433,11 +440,7 @@ class EnergyRecorder:
 
     def __init__(self, s: Stepper, writer: ResultWriter | None) -> None:
         self.y0 = float((s.y - s.r).min())
-        self.t: list[float] = []
-        self.rows: list[tuple[float, ...]] = []
-        self.ts = None
-        if writer is not None:
-            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
+        self._open(writer)
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
         # The accumulators hold the power at t_n for the whole last step; the half after t_n
@@ -451,6 +454,16 @@ class EnergyRecorder:
             float(s.work.sum()) - work_ahead,
             s.removed_energy,
         )
+        self._append(t, step, row)
+
+    def _open(self, writer: ResultWriter | None) -> None:
+        self.t: list[float] = []
+        self.rows: list[tuple[float, ...]] = []
+        self.ts = None
+        if writer is not None:
+            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
+
+    def _append(self, t: float, step: int, row: tuple[float, ...]) -> None:
         self.t.append(t)
         self.rows.append(row)
         if self.ts is not None:

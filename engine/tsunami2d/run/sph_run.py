@@ -34,7 +34,7 @@ from tsunami2d.run.recorders import (
 from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.materials import density, scene_gravity
-from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water, prescribed_speed
+from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water
 from tsunami2d.sph import SphModel, SphParams, SphWatchdogError
 
 #: A fluid particle is wet on an element within this many spacings of its surface.
@@ -114,15 +114,7 @@ class SphGaugeRecorder(GaugeRecorder):
         self.setup = setup
         self.x = np.asarray(spec.x, dtype=float)
         self.half = 2.0 * m.params.h if spec.width is None else 0.5 * spec.width
-        self.swl = swl
-        self.t, self.eta = [], []
-        self.ts = None
-        if writer is not None:
-            self.ts = writer.time_series(
-                "observables/gauges/elevation", unit="m", value_shape=(self.x.size,)
-            )
-            writer.write_static("observables/gauges", {"x": self.x}, units={"x": "m"})
-            writer.set_attrs("observables/gauges", still_water_level=swl)
+        self._open(swl, writer)
 
     def sample(self, s: Any, t: float, step: int) -> None:
         m: SphModel = s
@@ -135,10 +127,7 @@ class SphGaugeRecorder(GaugeRecorder):
                 w = (1.0 + np.cos(np.pi * (m.fx[sel] - xg) / R)) / (2.0 * R)
                 bed = _bed_at(_corners(m, self.setup), float(xg), float(m.fy[sel].min()))
                 eta[g] = bed + float(np.sum(m.fm[sel] * w)) / m.params.rho0 - self.swl
-        self.t.append(t)
-        self.eta.append(eta)
-        if self.ts is not None:
-            self.ts.append(step, t, eta)
+        self._append(t, step, eta)
 
 
 def _bed_at(corners: np.ndarray, x: float, water_bottom: float) -> float:
@@ -201,21 +190,14 @@ class SphEnergyRecorder(EnergyRecorder):
         self.thickness = thickness
         g = math.hypot(*m.params.gravity)
         self.pe0 = -g * float(m.fy.min()) * float(m.fm.sum())  # lowest particle's level
-        self.t, self.rows = [], []
-        self.ts = None
-        if writer is not None:
-            self.ts = [writer.time_series(f"observables/energy/{n}", unit="J") for n in self.NAMES]
+        self._open(writer)
 
     def sample(self, s: Any, t: float, step: int) -> None:
         e = s.energies()
         w = self.thickness
         row = (e.kinetic * w, (e.potential + self.pe0) * w, e.internal * w,
                (e.viscous + e.diffusion) * w, e.wall * w, 0.0)  # fmt: skip
-        self.t.append(t)
-        self.rows.append(row)
-        if self.ts is not None:
-            for ts, v in zip(self.ts, row, strict=True):
-                ts.append(step, t, v)
+        self._append(t, step, row)
 
 
 class SphFrameRecorder:
@@ -280,7 +262,7 @@ def simulate_sph(
     threads: int | None,
 ) -> RunSummary:
     """Run an SPH scene (see the module docstring); returns its summary (SI)."""
-    setup = build_sph_water(si, prescribed_speed(si))
+    setup = build_sph_water(si)
     m = setup.model
     governor = ThreadGovernor(m.n_fluid, threads)
     try:

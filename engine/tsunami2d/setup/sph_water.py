@@ -76,7 +76,8 @@ def _motion(kin: Kinematics, corners: F64) -> Callable[[float], F64]:
 
 def prescribed_speed(si: Scene) -> float:
     """The fastest motion (m/s) an SI scene prescribes: element motion histories (with the
-    rotation's speed at the far corners) and base shaking; 0 without either."""
+    rotation's speed at the far corners) and base shaking; 0 without either. For an estimate,
+    before any model is built (build_sph_water takes it from its own kinematics)."""
     corners = np.array([np.asarray(e.corners, float) for e in si.elements]).reshape(-1, 4, 2)
     kin = build_kinematics(si, [e.name for e in si.elements], [e.role for e in si.elements],
                            corners.mean(axis=1))  # fmt: skip
@@ -96,10 +97,10 @@ def water_sound_speed(si: Scene, speed: float) -> float:
     return sound_speed(scene_gravity(si), depth, speed)
 
 
-def build_sph_water(si: Scene, prescribed_speed: float = 0.0) -> SphWaterSetup:
+def build_sph_water(si: Scene) -> SphWaterSetup:
     """The SPH model of an SI scene whose water bodies are all ``model: "sph"`` (and that has
-    no disc bodies: scene/validate.py refuses them). ``prescribed_speed`` (m/s), the fastest
-    motion the scene prescribes, enters the default sound speed (at least 10 times it)."""
+    no disc bodies: scene/validate.py refuses them). The fastest motion the scene prescribes
+    enters the default sound speed (at least 10 times it: :func:`water_sound_speed`)."""
     bodies = [b for b in si.bodies if b.model == "sph"]
     assert bodies and all(b.fill is not None for b in bodies)
     settings = bodies[0].sph
@@ -109,17 +110,17 @@ def build_sph_water(si: Scene, prescribed_speed: float = 0.0) -> SphWaterSetup:
     depth = max(float(np.ptp(p[:, 1])) for p in polys)
     swl = max(float(p[:, 1].max()) for p in polys)
     rho0 = density(si.materials[bodies[0].material], g)
-    c0 = water_sound_speed(si, prescribed_speed)
-    params = SphParams(
-        dp=settings.spacing, c0=c0, h_over_dp=settings.smoothing_ratio, rho0=rho0,
-        alpha=settings.viscosity, delta=settings.density_diffusion, gravity=(0.0, -g),
-        slip=settings.slip, cfl=settings.cfl,
-    )  # fmt: skip
     corners = np.array(
         [orient_ccw(np.asarray(e.corners, dtype=float)) for e in si.elements]
     ).reshape(-1, 4, 2)
     names = [e.name for e in si.elements]
     kin = build_kinematics(si, names, [e.role for e in si.elements], corners.mean(axis=1))
+    c0 = water_sound_speed(si, kinematic_speed(kin, corners))
+    params = SphParams(
+        dp=settings.spacing, c0=c0, h_over_dp=settings.smoothing_ratio, rho0=rho0,
+        alpha=settings.viscosity, delta=settings.density_diffusion, gravity=(0.0, -g),
+        slip=settings.slip, cfl=settings.cfl,
+    )  # fmt: skip
     motion = _motion(kin, corners) if kin is not None and kin.elements.size else None
     model = SphModel.from_polygons(params, polys, corners, motion)
     return SphWaterSetup(model, settings, names, corners, swl, depth, rho0)
