@@ -11,7 +11,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2] / "engine" / "tsunami2d"
 
 #: Lowest first: a module may import from its own layer or a lower one, never a higher one.
-LAYERS = ["core", "scene", "planning", "results", "grid", "sph", "dem", "setup", "analysis", "run"]
+LAYERS = [
+    "core",
+    "scene",
+    "planning",
+    "results",
+    "grid",
+    "sph",
+    "dem",
+    "coupling",
+    "setup",
+    "analysis",
+    "run",
+]
 TOP = len(LAYERS)  # the package's public API (__init__) and the CLI
 
 

@@ -53,8 +53,12 @@ def test_an_sph_scene_is_planned_and_estimated() -> None:
 @pytest.mark.parametrize(
     ("change", "where"),
     [
-        (lambda s: s["bodies"].append({"name": "rock", "material": "wall", "role": "rock",
+        # disc water beside SPH water: one water model per scene
+        (lambda s: s["bodies"].append({"name": "drops", "material": "wall", "role": "water",
                                        "discs": [[0.5, 0.8, 0.05]]}), "bodies.1.model"),
+        # a rock disc 1.6 dp across: narrower than the kernel's support 2h = 4 dp
+        (lambda s: s["bodies"].append({"name": "rock", "material": "wall", "role": "rock",
+                                       "discs": [[0.5, 0.8, 0.02]]}), "bodies.1.discs.0"),
         (lambda s: s["bodies"][0].pop("sph"), "bodies.0"),
         (lambda s: s["bodies"][0]["fill"].update(radius=0.01), "bodies.0"),
         (lambda s: s["bodies"][0].update(role="rock"), "bodies.0"),

@@ -246,10 +246,18 @@ def _water_model(scene: Scene, terms: list[Term]) -> list[Term]:
     else:
         head = Term("sph_water", False, f"{water} model 'discs' (the paper's disc water)"
                     if water else "no water body")  # fmt: skip
+    solids = [b.name for b in scene.bodies if b.model == "discs" and b.role != "water"]
+    if sph:
+        couple = Term("sph_disc_coupling", bool(solids),
+                      f"{solids} in the SPH water: rigid disc walls, the water's force and "
+                      "torque applied back (tsunami2d.coupling)" if solids
+                      else "no solid discs in the SPH water")  # fmt: skip
+        if solids:
+            return [head, couple, *terms]
     if any(b.model == "discs" for b in scene.bodies):
         return [head, *terms]
     why = {"turn_on": "SPH water starts in hydrostatic equilibrium: no gravity turn-on"}
-    return [head] + [
+    return [head, couple] + [
         Term(x.name, False, why.get(x.name, "no disc bodies (the water is SPH)"))
         if x.name in DISC_TERMS
         else x

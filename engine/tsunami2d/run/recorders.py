@@ -499,7 +499,10 @@ class FrameRecorder:
     """Disc positions (and velocities) and element corners at an interval; discs removed from
     the analysis (domain.on_exit = "remove") are written as NaN."""
 
-    def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None) -> None:
+    def __init__(self, spec: Any, s: Stepper, writer: ResultWriter | None,
+                 corners: bool = True) -> None:  # fmt: skip
+        """``corners=False``: the elements' corners are written by another recorder (the SPH
+        water's, in a coupled run)."""
         self.velocity = spec.velocity
         self.count = 0
         self.ts = None
@@ -511,7 +514,9 @@ class FrameRecorder:
                 else None,
                 writer.time_series(
                     "particles/elements/corners", unit="m", value_shape=(s.corners.shape[0], 4, 2)
-                ),
+                )
+                if corners
+                else None,
             )
 
     def sample(self, s: Stepper, t: float, step: int) -> None:
@@ -526,7 +531,8 @@ class FrameRecorder:
             vel = np.stack([s.by_gid(0.5 * (s.vx + s.vxp)), s.by_gid(0.5 * (s.vy + s.vyp))], axis=1)
             vel[gone] = np.nan
             self.ts[1].append(step, t, vel)
-        self.ts[2].append(step, t, s.corners)
+        if self.ts[2] is not None:
+            self.ts[2].append(step, t, s.corners)
 
     def summary(self) -> dict[str, Any]:
         return {"frames": self.count}

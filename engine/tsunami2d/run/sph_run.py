@@ -26,11 +26,13 @@ from tsunami2d.planning.terms import Plan
 from tsunami2d.results.writer import ResultWriter
 from tsunami2d.run.recorders import (
     EnergyRecorder,
+    FrameRecorder,
     GaugeRecorder,
     Recorder,
     RunupRecorder,
     WallRecorder,
 )
+from tsunami2d.run.sph_solids import Solids, prepare_solids, write_disc_statics
 from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.materials import density, scene_gravity
@@ -46,7 +48,7 @@ MIN_NEIGHBOURS = 5
 def _corners(m: SphModel, setup: SphWaterSetup) -> np.ndarray:
     from tsunami2d.sph.walls import moved_corners
 
-    return setup.corners if m.motion is None else moved_corners(setup.corners, m.kin)
+    return setup.corners if m.motion is None else moved_corners(setup.corners, m.kin[: m.nq])
 
 
 def _body(m: SphModel) -> np.ndarray:
@@ -262,28 +264,41 @@ def simulate_sph(
     threads: int | None,
 ) -> RunSummary:
     """Run an SPH scene (see the module docstring); returns its summary (SI)."""
-    setup = build_sph_water(si)
+    if progress is not None:
+        progress(Progress("compile", 0.0, 0.0, 0, time.perf_counter() - wall0, 0.0))
+    warnings: list[str] = []
+    c0 = time.perf_counter()
+    solids = prepare_solids(si, plan, progress, should_stop, wall0, warnings)
+    setup = build_sph_water(si, None if solids is None else solids.discs())
     m = setup.model
-    governor = ThreadGovernor(m.n_fluid, threads)
+    n_discs = 0 if solids is None else solids.model.n_discs
+    governor = ThreadGovernor(m.n_fluid + n_discs, threads)
     try:
-        if progress is not None:
-            progress(Progress("compile", 0.0, 0.0, 0, time.perf_counter() - wall0, 0.0))
-        t_compile = warm_up_sph()
+        if solids is not None:
+            solids.stepper.governor = governor
+            solids.couple(m)
+        t_compile = warm_up_sph() + (time.perf_counter() - c0 if solids is not None else 0.0)
         writer = None
         if out is not None:
             writer = open_writer(
                 out, user_scene, plan,
-                {"n_discs": 0, "n_sph_particles": m.n_fluid, "sph_spacing": m.params.dp,
-                 "sound_speed": m.params.c0},
+                {"n_discs": n_discs, "n_sph_particles": m.n_fluid, "sph_spacing": m.params.dp,
+                 "sound_speed": m.params.c0}
+                | ({} if solids is None else {"dt": solids.dt, "dt_critical": solids.dt_critical}),
                 [b.name for b in si.bodies], setup.element_names,
             )  # fmt: skip
             writer.write_static(
                 "particles/sph", {"mass": m.fm[m.initial_order()]}, units={"mass": "kg/m"},
                 attrs={"spacing": m.params.dp, "smoothing_length": m.params.h},
             )  # fmt: skip
-        recs, frames = _recorders(si, m, setup, writer)
+            if solids is not None:
+                write_disc_statics(writer, solids.model, [b.name for b in si.bodies])
+        recs, frames = _recorders(si, m, setup, writer, solids)
         try:
-            status = _dynamic(si, m, recs, frames, progress, should_stop, wall0)
+            if solids is not None and solids.stopped:
+                status = "cancelled"
+            else:
+                status = _dynamic(si, m, recs, frames, progress, should_stop, wall0, solids)
         except SphWatchdogError as exc:
             report = {"phase": "dynamic", "time": m.t, "step": m.n_steps, "time_step": m.dt,
                       "quantity": "SPH state", "diagnosis": str(exc),
@@ -299,14 +314,19 @@ def simulate_sph(
             raise
         wall = time.perf_counter() - wall0
         steps = m.n_steps
+        s = None if solids is None else solids.stepper
         summary = RunSummary(
-            status=status, path=str(out) if out is not None else None, n_discs=0,
-            n_elements=len(si.elements), dt=m.t / max(steps, 1), dt_critical=math.nan,
-            steps=steps, turn_on_steps=0, turn_on_time=0.0, wall_time=wall,
+            status=status, path=str(out) if out is not None else None, n_discs=n_discs,
+            n_elements=len(si.elements), dt=m.t / max(steps, 1),
+            dt_critical=math.nan if solids is None else solids.dt_critical,
+            steps=steps, turn_on_steps=0 if solids is None else solids.turn_on_steps,
+            turn_on_time=0.0 if solids is None else solids.turn_on_time, wall_time=wall,
             compile_time=t_compile,
             particle_steps_per_second=m.n_fluid * steps / max(wall - t_compile, 1e-9),
-            rebuilds=m.n_rebuilds, removed_discs=0, threads=governor.describe(),
+            rebuilds=m.n_rebuilds + (0 if s is None else s.rebuilds),
+            removed_discs=0 if s is None else s.removed, threads=governor.describe(),
             recorders={k: r.summary() for k, r in recs.items()}, n_sph_particles=m.n_fluid,
+            warnings=warnings,
         )  # fmt: skip
         if writer is not None:
             writer.write_summary({k: v for k, v in summary.as_dict().items() if k != "path"})
@@ -317,8 +337,9 @@ def simulate_sph(
 
 
 def _recorders(
-    si: Scene, m: SphModel, setup: SphWaterSetup, writer: ResultWriter | None
-) -> tuple[dict[str, Recorder], SphFrameRecorder | None]:
+    si: Scene, m: SphModel, setup: SphWaterSetup, writer: ResultWriter | None,
+    solids: Solids | None,
+) -> tuple[dict[str, Recorder], list[Any]]:  # fmt: skip
     o = si.outputs
     recs: dict[str, Recorder] = {}
     for spec in o.runup:
@@ -329,33 +350,56 @@ def _recorders(
         recs[f"walls/{w.element}"] = SphWallRecorder(w, m, setup, si, writer)
     if o.energy:
         recs["energy"] = SphEnergyRecorder(m, si.thickness, writer)
-    frames = SphFrameRecorder(o.frames, m, setup, writer) if o.frames is not None else None
+    frames: list[Any] = []
+    if o.frames is not None:
+        frames.append(SphFrameRecorder(o.frames, m, setup, writer))
+        if solids is not None:  # the discs' frames; the elements' corners are the SPH ones
+            frames.append(_DiscFrames(FrameRecorder(o.frames, solids.stepper, writer,
+                                                    corners=False), solids.stepper))  # fmt: skip
     return recs, frames
+
+
+class _DiscFrames:
+    """The disc frame recorder sampled with the SPH model's arguments."""
+
+    def __init__(self, rec: FrameRecorder, s: Any) -> None:
+        self.rec = rec
+        self.s = s
+
+    def sample(self, _m: Any, t: float, step: int) -> None:
+        self.rec.sample(self.s, t, step)
 
 
 def _dynamic(
     si: Scene,
     m: SphModel,
     recs: dict[str, Recorder],
-    frames: SphFrameRecorder | None,
+    frames: list[Any],
     progress: Callable[[Progress], None] | None,
     should_stop: Callable[[], bool] | None,
     wall0: float,
+    solids: Solids | None = None,
 ) -> str:
-    """Step to each sample and frame time (the adaptive step is never shortened, so a record
-    is taken at the first step at or after its time) and record."""
+    """Step to each sample, frame and event time (the adaptive step is never shortened, so a
+    record is taken, or an event applied, at the first step at or after its time) and
+    record; with solid discs, the coupled step (tsunami2d.coupling) advances both models."""
     end = si.run.duration
     sample = si.outputs.sample_interval
     frame = si.outputs.frames.interval if si.outputs.frames is not None else math.inf
     for r in recs.values():
         r.sample(m, 0.0, 0)
-    if frames is not None:
-        frames.sample(m, 0.0, 0)
+    for f in frames:
+        f.sample(m, 0.0, 0)
     k_sample, k_frame = 1, 1
     last = 0.0
     while m.t < end - 1e-12:
         target = min(end, k_sample * sample, k_frame * frame)
-        m.advance_to(target)
+        if solids is not None and solids.coupling is not None:
+            solids.coupling.advance_to(min(target, solids.next_event()))
+            solids.act(m.t)
+            solids.check(m.t)
+        else:
+            m.advance_to(target)
         t = m.t
         due = k_sample * sample <= t + 1e-12
         while k_sample * sample <= t + 1e-12:
@@ -366,8 +410,8 @@ def _dynamic(
         if k_frame * frame <= t + 1e-12:
             while k_frame * frame <= t + 1e-12:
                 k_frame += 1
-            if frames is not None:
-                frames.sample(m, t, m.n_steps)
+            for f in frames:
+                f.sample(m, t, m.n_steps)
         now = time.perf_counter()
         if progress is not None and (now - last > 0.1 or t >= end):
             last = now

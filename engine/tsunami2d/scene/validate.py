@@ -14,7 +14,7 @@ from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from tsunami2d.core.geometry import convex_polygons_overlap, orient_ccw, polygon_width, top_edges
-from tsunami2d.scene.schema import Scene
+from tsunami2d.scene.schema import Scene, SphWater
 
 
 class _Errors:
@@ -36,8 +36,9 @@ def _body_points(scene: Scene, k: int) -> np.ndarray:
     return np.concatenate([d[:, :2] - d[:, 2:3], d[:, :2] + d[:, 2:3]])
 
 
-#: Disturbances that SPH water takes, and what each of the others needs.
-SPH_DISTURBANCES = ("tilt", "fault", "motion", "rotation")
+#: Disturbances that SPH water takes: moving elements, and the events of its solid discs.
+SPH_DISTURBANCES = ("tilt", "fault", "motion", "rotation", "release", "impact", "body_motion",
+                    "burst")  # fmt: skip
 
 
 def _check_sph(scene: Scene, err: _Errors) -> None:
@@ -45,14 +46,15 @@ def _check_sph(scene: Scene, err: _Errors) -> None:
     sph = [i for i, b in enumerate(scene.bodies) if b.model == "sph"]
     if not sph:
         return
-    discs = [i for i, b in enumerate(scene.bodies) if b.model == "discs"]
-    for i in discs:
-        err.add(("bodies", i, "model"),
-                f"body {scene.bodies[i].name!r} is discs beside SPH water "
-                f"{scene.bodies[sph[0]].name!r}: discs in SPH water need the two-way coupling, "
-                "not available yet; model the water as discs too (model 'discs'), or leave "
-                "this body out", scene.bodies[i].model)  # fmt: skip
     first = scene.bodies[sph[0]].sph
+    for i, b in enumerate(scene.bodies):
+        if b.model == "discs" and b.role == "water":
+            err.add(("bodies", i, "model"),
+                    f"body {b.name!r} is disc water beside SPH water "
+                    f"{scene.bodies[sph[0]].name!r}: one water model per scene; make it "
+                    "model 'sph' too, or the other one 'discs'", b.model)  # fmt: skip
+        elif b.model == "discs" and first is not None:
+            _check_solid_size(scene, i, first, err)
     for i in sph[1:]:
         if scene.bodies[i].sph != first:
             err.add(("bodies", i, "sph"),
@@ -62,8 +64,7 @@ def _check_sph(scene: Scene, err: _Errors) -> None:
         if d.kind not in SPH_DISTURBANCES:
             err.add(("disturbances", i, "kind"),
                     f"a {d.kind!r} disturbance does not work with SPH water yet (it takes "
-                    f"{list(SPH_DISTURBANCES)}: moving elements); use disc water for it",
-                    d.kind)  # fmt: skip
+                    f"{list(SPH_DISTURBANCES)}); use disc water for it", d.kind)  # fmt: skip
     if scene.run.time_step != "auto":
         err.add(("run", "time_step"),
                 "SPH water takes its time step from the CFL, force and viscous limits: set "
@@ -84,6 +85,34 @@ def _check_sph(scene: Scene, err: _Errors) -> None:
                     f" x 2 x smoothing ratio {first.smoothing_ratio:g}): water would leak into "
                     f"it; make it at least {support:.4g} {ft} thick, or lower sph.spacing to "
                     f"{width / (2.0 * first.smoothing_ratio):.4g} {ft}", None)  # fmt: skip
+
+
+def _check_solid_size(scene: Scene, i: int, sph: SphWater, err: _Errors) -> None:
+    """A solid disc in SPH water is a wall of particle rings: narrower than the kernel's
+    support 2h, the water on either side would see through it (as through a thin element)."""
+    b = scene.bodies[i]
+    support = 2.0 * sph.smoothing_ratio * sph.spacing
+    ft = "ft" if scene.units == "US" else "m"
+    if b.fill is not None and b.fill.radius is not None:
+        spread = b.fill.polydispersity or {"polydisperse": 0.2, "random": 0.2}.get(
+            b.fill.packing or "hex", 0.0
+        )  # the schema's defaults: radii in [r (1 - p), r]
+        smallest = b.fill.radius * (1.0 - spread)
+        loc: tuple[str | int, ...] = ("bodies", i, "fill", "radius")
+    elif b.discs is not None:
+        k = min(range(len(b.discs)), key=lambda j: b.discs[j][2])  # type: ignore[index]
+        smallest = b.discs[k][2]
+        loc = ("bodies", i, "discs", k)
+    else:
+        return  # a fill's radius from run.accuracy is water's only
+    if 2.0 * smallest < support * (1.0 - 1e-9):
+        err.add(loc,
+                f"body {b.name!r} has discs {2 * smallest:.4g} {ft} across, narrower than the "
+                f"SPH kernel's support 2h = {support:.4g} {ft} (spacing {sph.spacing:g} {ft} x 2 "
+                f"x smoothing ratio {sph.smoothing_ratio:g}): the water would see through "
+                f"them; make the smallest disc at least {support / 2:.4g} {ft} in radius, or "
+                f"lower sph.spacing to {smallest / sph.smoothing_ratio:.4g} {ft}",
+                smallest)  # fmt: skip
 
 
 def check_scene(scene: Scene) -> Scene:

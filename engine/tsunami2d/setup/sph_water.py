@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tsunami2d.core.geometry import orient_ccw
-from tsunami2d.scene.schema import Scene, SphWater
+from tsunami2d.scene.schema import DiscBody, Impact, Scene, SphWater
 from tsunami2d.setup.kinematics import Kinematics, build_kinematics
 from tsunami2d.setup.materials import density, scene_gravity
 from tsunami2d.setup.timestep import kinematic_speed
@@ -76,12 +76,13 @@ def _motion(kin: Kinematics, corners: F64) -> Callable[[float], F64]:
 
 def prescribed_speed(si: Scene) -> float:
     """The fastest motion (m/s) an SI scene prescribes: element motion histories (with the
-    rotation's speed at the far corners) and base shaking; 0 without either. For an estimate,
+    rotation's speed at the far corners) and base shaking, and the speed its solid discs may
+    reach (:func:`solid_speed`); 0 without any. For an estimate,
     before any model is built (build_sph_water takes it from its own kinematics)."""
     corners = np.array([np.asarray(e.corners, float) for e in si.elements]).reshape(-1, 4, 2)
     kin = build_kinematics(si, [e.name for e in si.elements], [e.role for e in si.elements],
                            corners.mean(axis=1))  # fmt: skip
-    return kinematic_speed(kin, corners)
+    return max(kinematic_speed(kin, corners), solid_speed(si))
 
 
 def water_sound_speed(si: Scene, speed: float) -> float:
@@ -97,10 +98,33 @@ def water_sound_speed(si: Scene, speed: float) -> float:
     return sound_speed(scene_gravity(si), depth, speed)
 
 
-def build_sph_water(si: Scene) -> SphWaterSetup:
-    """The SPH model of an SI scene whose water bodies are all ``model: "sph"`` (and that has
-    no disc bodies: scene/validate.py refuses them). The fastest motion the scene prescribes
-    enters the default sound speed (at least 10 times it: :func:`water_sound_speed`)."""
+def solid_speed(si: Scene) -> float:
+    """A bound on the speed (m/s) the scene's solid discs (rock, slide, impactor) reach in
+    its SPH water, for the sound speed: the free fall from the highest disc to the lowest
+    water, sqrt(2 g dy), plus the fastest impact velocity given; 0 without solid discs."""
+    solids = [b for b in si.bodies if b.model == "discs"]
+    water = [b for b in si.bodies if b.model == "sph" and b.fill is not None]
+    if not solids or not water:
+        return 0.0
+    top = max(float(_body_points(b)[:, 1].max()) for b in solids)
+    low = min(float(np.asarray(b.fill.polygon, float)[:, 1].min()) for b in water if b.fill)
+    kick = [math.hypot(*d.velocity) for d in si.disturbances if isinstance(d, Impact)]
+    return math.sqrt(2.0 * scene_gravity(si) * max(top - low, 0.0)) + max(kick, default=0.0)
+
+
+def _body_points(b: DiscBody) -> F64:
+    if b.fill is not None:
+        return np.asarray(b.fill.polygon, dtype=float)
+    d = np.asarray(b.discs, dtype=float)
+    return np.concatenate([d[:, :2] + d[:, 2:3], d[:, :2] - d[:, 2:3]])
+
+
+def build_sph_water(si: Scene, discs: F64 | None = None) -> SphWaterSetup:
+    """The SPH model of an SI scene's water bodies (all ``model: "sph"``), with the elements
+    as walls and ``discs`` (n, 3: x, y, r [m], the solid discs where the disc model has them
+    after its turn-on) as rigid disc walls (`tsunami2d.coupling`). The fastest motion the
+    scene prescribes, and the speed its solid discs may reach (:func:`solid_speed`), enter
+    the default sound speed (at least 10 times it: :func:`water_sound_speed`)."""
     bodies = [b for b in si.bodies if b.model == "sph"]
     assert bodies and all(b.fill is not None for b in bodies)
     settings = bodies[0].sph
@@ -115,12 +139,12 @@ def build_sph_water(si: Scene) -> SphWaterSetup:
     ).reshape(-1, 4, 2)
     names = [e.name for e in si.elements]
     kin = build_kinematics(si, names, [e.role for e in si.elements], corners.mean(axis=1))
-    c0 = water_sound_speed(si, kinematic_speed(kin, corners))
+    c0 = water_sound_speed(si, max(kinematic_speed(kin, corners), solid_speed(si)))
     params = SphParams(
         dp=settings.spacing, c0=c0, h_over_dp=settings.smoothing_ratio, rho0=rho0,
         alpha=settings.viscosity, delta=settings.density_diffusion, gravity=(0.0, -g),
         slip=settings.slip, cfl=settings.cfl,
     )  # fmt: skip
     motion = _motion(kin, corners) if kin is not None and kin.elements.size else None
-    model = SphModel.from_polygons(params, polys, corners, motion)
+    model = SphModel.from_polygons(params, polys, corners, motion, discs)
     return SphWaterSetup(model, settings, names, corners, swl, depth, rho0)

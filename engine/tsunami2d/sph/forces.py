@@ -61,91 +61,70 @@ REPULSION_RANGE = 0.75  # r0 / dp of the wall repulsion
 FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+@jit(error_model="numpy")
+def _wall_state(w, wx, wy, wvx, wvy, wax, way, wnx, wny, fx, fy, fvx, fvy, frho, wf_start,
+                wf_nbr, prm):  # type: ignore[no-untyped-def]  # fmt: skip
+    """(p [Pa], rho [kg/m^3], v_visc x, y [m/s]) of wall particle w (see wall_extrapolate)."""
+    h = prm[PRM_H]
+    c0 = prm[PRM_C0]
+    rho0 = prm[PRM_RHO0]
+    c2 = c0 * c0
+    s2 = 4.0 * h * h
+    xw = wx[w]
+    yw = wy[w]
+    sw = 0.0
+    sp = 0.0
+    srx = 0.0
+    sry = 0.0
+    svx = 0.0
+    svy = 0.0
+    for k in range(wf_start[w], wf_start[w + 1]):
+        f = wf_nbr[k]
+        dx = xw - fx[f]
+        dy = yw - fy[f]
+        r2 = dx * dx + dy * dy
+        if r2 < s2:
+            ww = wendland_w(math.sqrt(r2), h)
+            rf = frho[f]
+            sw += ww
+            sp += c2 * (rf - rho0) * ww
+            srx += rf * dx * ww
+            sry += rf * dy * ww
+            svx += fvx[f] * ww
+            svy += fvy[f] * ww
+    if sw == 0.0:
+        return 0.0, rho0, wvx[w], wvy[w]
+    p = (sp + (prm[PRM_GX] - wax[w]) * srx + (prm[PRM_GY] - way[w]) * sry) / sw
+    if prm[PRM_NOSLIP] > 0.5:
+        return p, rho0 + p / c2, 2.0 * wvx[w] - svx / sw, 2.0 * wvy[w] - svy / sw
+    ex = svx / sw - wvx[w]
+    ey = svy / sw - wvy[w]
+    en = ex * wnx[w] + ey * wny[w]
+    return p, rho0 + p / c2, wvx[w] + ex - en * wnx[w], wvy[w] + ey - en * wny[w]
+
+
 @jit(parallel=True, error_model="numpy")
 def wall_extrapolate(  # type: ignore[no-untyped-def]
-    wx,
-    wy,
-    wvx,
-    wvy,
-    wax,
-    way,
-    wnx,
-    wny,
-    fx,
-    fy,
-    fvx,
-    fvy,
-    frho,
-    wf_start,
-    wf_nbr,
-    prm,
-    wp,
-    wrho,
-    wvisx,
-    wvisy,
-):
+    wx, wy, wvx, wvy, wax, way, wnx, wny, fx, fy, fvx, fvy, frho, wf_start, wf_nbr, prm,
+    wp, wrho, wvisx, wvisy,
+):  # fmt: skip
     """Adami et al. 2012 wall pressure, density and no-slip velocity of every wall particle.
 
-    p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf] / sum_f W_wf [Pa],
-    p_w is clipped at 0 and fluid-wall pairs use max(p_a, 0): walls push and never pull.
-    rho_w = rho0 + p_w / c0^2 (inverse linear EOS). Velocity of the wall particle in the viscous
-    term, with v_e = sum_f v_f W / sum_f W the extrapolated fluid velocity and n the wall normal:
+    p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf] / sum_f W_wf [Pa], not
+    clipped (a fluid in tension pulls on the wall as Adami's scheme has it; the short-range
+    repulsion of fluid_rates keeps thin sheets off the walls). rho_w = rho0 + p_w / c0^2
+    (inverse linear EOS). Velocity of the wall particle in the viscous term, with
+    v_e = sum_f v_f W / sum_f W the extrapolated fluid velocity and n the wall normal:
     no-slip v_visc = 2 v_w - v_e (Adami 2012); free slip v_visc = v_w + (1 - n n)(v_e - v_w),
     the fluid's tangential velocity and the wall's normal velocity, so the viscous term resists
     only the approach to the wall. A wall particle without fluid neighbours gets p = 0,
     rho = rho0, v_visc = v_w.
     """
-    h = prm[PRM_H]
-    c0 = prm[PRM_C0]
-    rho0 = prm[PRM_RHO0]
-    gx = prm[PRM_GX]
-    gy = prm[PRM_GY]
-    noslip = prm[PRM_NOSLIP] > 0.5
-    c2 = c0 * c0
-    s2 = 4.0 * h * h
     for w in prange(wx.shape[0]):
-        xw = wx[w]
-        yw = wy[w]
-        sw = 0.0
-        sp = 0.0
-        srx = 0.0
-        sry = 0.0
-        svx = 0.0
-        svy = 0.0
-        for k in range(wf_start[w], wf_start[w + 1]):
-            f = wf_nbr[k]
-            dx = xw - fx[f]
-            dy = yw - fy[f]
-            r2 = dx * dx + dy * dy
-            if r2 < s2:
-                ww = wendland_w(math.sqrt(r2), h)
-                rf = frho[f]
-                sw += ww
-                sp += c2 * (rf - rho0) * ww
-                srx += rf * dx * ww
-                sry += rf * dy * ww
-                svx += fvx[f] * ww
-                svy += fvy[f] * ww
-        if sw > 0.0:
-            # walls push, never pull: a fluid in tension separates from a wall rather than
-            # sticking to it (a negative p_w sucked thin run-up sheets into the walls)
-            p = (sp + (gx - wax[w]) * srx + (gy - way[w]) * sry) / sw
-            wp[w] = p
-            wrho[w] = rho0 + p / c2
-            if noslip:
-                wvisx[w] = 2.0 * wvx[w] - svx / sw
-                wvisy[w] = 2.0 * wvy[w] - svy / sw
-            else:
-                ex = svx / sw - wvx[w]
-                ey = svy / sw - wvy[w]
-                en = ex * wnx[w] + ey * wny[w]
-                wvisx[w] = wvx[w] + ex - en * wnx[w]
-                wvisy[w] = wvy[w] + ey - en * wny[w]
-        else:
-            wp[w] = 0.0
-            wrho[w] = rho0
-            wvisx[w] = wvx[w]
-            wvisy[w] = wvy[w]
+        wp[w], wrho[w], wvisx[w], wvisy[w] = _wall_state(
+            w, wx, wy, wvx, wvy, wax, way, wnx, wny, fx, fy, fvx, fvy, frho, wf_start, wf_nbr,
+            prm,
+        )  # fmt: skip
 
 
 @jit(parallel=True)
@@ -355,65 +334,77 @@ def fluid_rates(  # type: ignore[no-untyped-def]
         rmax[c, 3] = bad
 
 
+@jit(error_model="numpy")
+def _wall_force(w, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm, wf_start,
+                wf_nbr, prm):  # type: ignore[no-untyped-def]  # fmt: skip
+    """Force of the fluid on wall particle w [N/m] (see wall_particle_forces)."""
+    h = prm[PRM_H]
+    c0 = prm[PRM_C0]
+    rho0 = prm[PRM_RHO0]
+    c2 = c0 * c0
+    s2 = 4.0 * h * h
+    eta2 = 0.01 * h * h
+    ac0 = prm[PRM_ALPHA] * c0
+    dp = prm[PRM_DP]
+    krep = prm[PRM_REPULSION] * c2 / dp
+    sx = 0.0
+    sy = 0.0
+    rw = wrho[w]
+    pw = wp[w]
+    for k in range(wf_start[w], wf_start[w + 1]):
+        f = wf_nbr[k]
+        dx = fx[f] - wx[w]  # x_fw: the pair force on f is -m_f m_w coef F x_fw
+        dy = fy[f] - wy[w]
+        r2 = dx * dx + dy * dy
+        if r2 >= s2:
+            continue
+        fr = wendland_f(math.sqrt(r2), h)
+        rf = frho[f]
+        coef = (c2 * (rf - rho0) + pw) / (rf * rw)
+        vdx = (fvx[f] - wvisx[w]) * dx + (fvy[f] - wvisy[w]) * dy
+        if vdx < 0.0:
+            coef += -ac0 * h * vdx / (r2 + eta2) / (0.5 * (rf + rw))
+        c = fm[f] * wm[w] * fr * coef
+        r = math.sqrt(r2)
+        qr = max(1.0 - r / (REPULSION_RANGE * dp), 0.0)
+        c -= fm[f] * krep * qr * qr / (r + 1e-9 * dp)
+        sx += c * dx
+        sy += c * dy
+    return sx, sy
+
+
 @jit(parallel=True, error_model="numpy")
 def wall_particle_forces(  # type: ignore[no-untyped-def]
-    wx,
-    wy,
-    wvisx,
-    wvisy,
-    wrho,
-    wp,
-    wm,
-    fx,
-    fy,
-    fvx,
-    fvy,
-    frho,
-    fm,
-    wf_start,
-    wf_nbr,
-    prm,
-    fwx,
-    fwy,
-):
+    wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm, wf_start, wf_nbr, prm,
+    fwx, fwy,
+):  # fmt: skip
     """Force of the fluid on every wall particle [N/m]: minus the pair forces on the fluid.
 
     Uses the wall pressure/density/velocity of the last `wall_extrapolate` call, so it mirrors
     exactly the wall terms of `fluid_rates` at the same state (momentum is conserved pairwise).
     """
-    h = prm[PRM_H]
-    c0 = prm[PRM_C0]
-    rho0 = prm[PRM_RHO0]
-    alpha = prm[PRM_ALPHA]
-    c2 = c0 * c0
-    s2 = 4.0 * h * h
-    eta2 = 0.01 * h * h
-    ac0 = alpha * c0
-    dp = prm[PRM_DP]
-    krep = prm[PRM_REPULSION] * c2 / dp
     for w in prange(wx.shape[0]):
-        sx = 0.0
-        sy = 0.0
-        rw = wrho[w]
-        pw = wp[w]
-        for k in range(wf_start[w], wf_start[w + 1]):
-            f = wf_nbr[k]
-            dx = fx[f] - wx[w]  # x_fw: the pair force on f is -m_f m_w coef F x_fw
-            dy = fy[f] - wy[w]
-            r2 = dx * dx + dy * dy
-            if r2 >= s2:
-                continue
-            fr = wendland_f(math.sqrt(r2), h)
-            rf = frho[f]
-            coef = (c2 * (rf - rho0) + pw) / (rf * rw)
-            vdx = (fvx[f] - wvisx[w]) * dx + (fvy[f] - wvisy[w]) * dy
-            if vdx < 0.0:
-                coef += -ac0 * h * vdx / (r2 + eta2) / (0.5 * (rf + rw))
-            c = fm[f] * wm[w] * fr * coef
-            r = math.sqrt(r2)
-            qr = max(1.0 - r / (REPULSION_RANGE * dp), 0.0)
-            c -= fm[f] * krep * qr * qr / (r + 1e-9 * dp)
-            sx += c * dx
-            sy += c * dy
-        fwx[w] = sx
-        fwy[w] = sy
+        fwx[w], fwy[w] = _wall_force(
+            w, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm, wf_start,
+            wf_nbr, prm,
+        )  # fmt: skip
+
+
+@jit(parallel=True, error_model="numpy")
+def some_wall_forces(  # type: ignore[no-untyped-def]
+    sel, wx, wy, wvx, wvy, wax, way, wnx, wny, wm, fx, fy, fvx, fvy, frho, fm, wf_start,
+    wf_nbr, prm, wp, wrho, wvisx, wvisy, fwx, fwy,
+):  # fmt: skip
+    """wall_extrapolate then wall_particle_forces for the wall particles sel only (the discs'
+    of a coupled run, where the other walls' loads are not needed): fwx[k], fwy[k] [N/m] is
+    the force on wall particle sel[k]; wp..wvisy are set for those particles."""
+    for k in prange(sel.shape[0]):
+        w = sel[k]
+        wp[w], wrho[w], wvisx[w], wvisy[w] = _wall_state(
+            w, wx, wy, wvx, wvy, wax, way, wnx, wny, fx, fy, fvx, fvy, frho, wf_start, wf_nbr,
+            prm,
+        )  # fmt: skip
+        fwx[k], fwy[k] = _wall_force(
+            w, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm, wf_start,
+            wf_nbr, prm,
+        )  # fmt: skip

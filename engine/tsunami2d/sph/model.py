@@ -116,6 +116,7 @@ class SphModel:
         m: np.ndarray,
         quads: np.ndarray | Sequence[Sequence[Sequence[float]]],
         motion: Motion | None = None,
+        discs: np.ndarray | None = None,
     ) -> None:
         if params.slip not in ("free", "no"):
             raise ValueError(f"slip must be 'free' or 'no', not {params.slip!r}")
@@ -136,6 +137,16 @@ class SphModel:
         self.fm = np.array(m, dtype=np.float64)
         self.fluid_id = np.arange(nf, dtype=np.int64)
         wx, wy, wq, r0x, r0y, n0x, n0y = walls.quad_wall_particles(self.quads, p.dp, p.n_layers)
+        wm = np.full(wx.shape[0], p.rho0 * p.dp * p.dp)
+        self.discs = np.zeros((0, 3)) if discs is None else np.array(discs, float).reshape(-1, 3)
+        self.nd = self.discs.shape[0]
+        if self.nd:
+            dw = walls.disc_wall_particles(self.discs, p.dp, p.n_layers, self.nq)
+            quad_w = (wx, wy, wq, r0x, r0y, n0x, n0y)
+            wx, wy, wq, r0x, r0y, n0x, n0y = (
+                np.concatenate([a, b]) for a, b in zip(quad_w, dw[:7], strict=True)
+            )
+            wm = np.concatenate([wm, p.rho0 * dw[7]])
         nw = wx.shape[0]
         self.wx, self.wy, self.wq, self.r0x, self.r0y = wx, wy, wq, r0x, r0y
         self.n0x, self.n0y = n0x, n0y
@@ -144,12 +155,15 @@ class SphModel:
         self.wvy = np.zeros(nw)
         self.wax = np.zeros(nw)
         self.way = np.zeros(nw)
-        self.wm = np.full(nw, p.rho0 * p.dp * p.dp)
+        self.wm = wm
         self.wp = np.zeros(nw)
         self.wrho = np.full(nw, p.rho0)
         self.wvisx = np.zeros(nw)
         self.wvisy = np.zeros(nw)
-        self.kin = walls.fixed_kinematics(self.quads)
+        # one row per body: the quads, then the discs (wq indexes these rows)
+        self.kin = np.concatenate(
+            [walls.fixed_kinematics(self.quads), walls.disc_kinematics(self.discs)]
+        )
         self.prm = np.zeros(forces.PRM_SIZE)
         self.prm[forces.PRM_H] = p.h
         self.prm[forces.PRM_C0] = p.c0
@@ -186,12 +200,14 @@ class SphModel:
         fluid_polygons: Sequence[np.ndarray | Sequence[tuple[float, float]]],
         quads: np.ndarray | Sequence[Sequence[Sequence[float]]],
         motion: Motion | None = None,
+        discs: np.ndarray | None = None,
     ) -> SphModel:
         """Model with the fluid filling the given polygons (setup.fill_polygon), at rest.
         Particles closer than dp/2 to a quad are left out: a lattice meets a sloped or
         off-lattice wall anywhere, and a particle nearer to its face than the wall particles'
         own spacing is thrown off it at t = 0 (an axis-aligned tank, whose lattice lies dp/2
-        from its walls, keeps every particle)."""
+        from its walls, keeps every particle). The same for rigid discs (nd, 3: cx, cy,
+        R [m]; see set_discs)."""
         g = math.hypot(*params.gravity)
         parts = [
             fill_polygon(np.asarray(poly), params.dp, params.rho0, params.c0, g)
@@ -200,7 +216,9 @@ class SphModel:
         x, y, rho, m = (np.concatenate([q[i] for q in parts]) for i in range(4))
         corners = walls.check_quads(np.asarray(quads, dtype=np.float64))
         clear = walls.depth_in_quads(x, y, corners) < -0.5 * params.dp * (1 - 1e-6)
-        return cls(params, x[clear], y[clear], rho[clear], m[clear], quads, motion)
+        for cx, cy, rad in np.zeros((0, 3)) if discs is None else np.reshape(discs, (-1, 3)):
+            clear &= np.hypot(x - cx, y - cy) > rad + 0.5 * params.dp * (1 - 1e-6)
+        return cls(params, x[clear], y[clear], rho[clear], m[clear], quads, motion, discs)
 
     # ---------------------------------------------------------------- bookkeeping
     @property
@@ -248,7 +266,21 @@ class SphModel:
     def _set_walls(self, t: float) -> None:
         assert self.motion is not None
         kin = np.asarray(self.motion(t), dtype=np.float64).reshape(self.nq, walls.KIN_SIZE)
-        self.kin = kin
+        self.kin[: self.nq] = kin
+        self._move_walls()
+
+    def set_discs(self, kin: np.ndarray) -> None:
+        """Move the rigid discs: kin (nd, 9) = cx, cy, theta [m, rad], vx, vy, omega [m/s,
+        rad/s], ax, ay, alpha [m/s^2, rad/s^2] of each disc's centre (theta from its start).
+        Rebuilds the neighbour lists if a disc's wall moved more than half the skin."""
+        self.kin[self.nq :] = np.asarray(kin, dtype=np.float64).reshape(self.nd, walls.KIN_SIZE)
+        self._move_walls()
+        if cells.max_displacement2(self.wx, self.wy, self.wx0, self.wy0) > (0.5 * self.skin) ** 2:
+            self.check()
+            self._rebuild()
+
+    def _move_walls(self) -> None:
+        kin = self.kin
         walls.rigid_wall_update(
             self.wq,
             self.r0x,
@@ -322,6 +354,7 @@ class SphModel:
         self.wf_start, self.wf_nbr = cells.pair_list(
             self.wx, self.wy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, False, self.REACH
         )
+        self.disc_w = np.flatnonzero(self.wq >= self.nq)  # the discs' wall particles
         self.fx0 = self.fx.copy()
         self.fy0 = self.fy.copy()
         self.wx0 = self.wx.copy()
@@ -341,11 +374,11 @@ class SphModel:
         ctl[integrate.CTL_DT_MIN] = p.dt_min_coef * p.h / p.c0
         return ctl
 
-    def _run(self, t_end: float, max_steps: int) -> int:
+    def _run(self, t_end: float, max_steps: int, check: bool = True) -> int:
         done = 0
         t0 = time.perf_counter()
         while done < max_steps and self.t < t_end:
-            chunk = max_steps - done if self.motion is None else 1
+            chunk = max_steps - done if self.motion is None and self.nd == 0 else 1
             n, rc = integrate.run_chunk(
                 self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fvx_m, self.fvy_m,
                 self.frho_m, self.fm, self.fx0, self.fy0,
@@ -370,16 +403,18 @@ class SphModel:
                 self._set_walls(self.t)
                 d2 = cells.max_displacement2(self.wx, self.wy, self.wx0, self.wy0)
                 rebuild = rebuild or d2 > (0.5 * self.skin) ** 2
-            if rebuild or done >= max_steps or self.t >= t_end:
+            if rebuild or (check and (done >= max_steps or self.t >= t_end)):
                 self.check()
             if rebuild:
                 self._rebuild()
         self.run_seconds += time.perf_counter() - t0
         return done
 
-    def step(self, n: int = 1) -> int:
-        """Take n time steps; returns n. Raises SphWatchdogError if the run goes wrong."""
-        return self._run(math.inf, n)
+    def step(self, n: int = 1, check: bool = True) -> int:
+        """Take n time steps; returns n. Raises SphWatchdogError if the run goes wrong: the
+        watchdog (check) runs at every list rebuild and, unless check is False (a driver
+        stepping one step at a time that checks at its own samples), after the n steps."""
+        return self._run(math.inf, n, check)
 
     def advance_to(self, t: float) -> int:
         """Step until the time reaches t [s] (the last step may overshoot by < dt, the time
@@ -420,9 +455,17 @@ class SphModel:
             )
 
     def max_penetration(self) -> tuple[float, int, int]:
-        """Deepest fluid particle inside a quad: (depth [m], particle index, quad); <= 0: none."""
-        corners = walls.moved_corners(self.quads, self.kin)
+        """Deepest fluid particle inside a quad or disc: (depth [m], particle index, body:
+        the quad, or nq + the disc); depth <= 0: none."""
+        corners = walls.moved_corners(self.quads, self.kin[: self.nq])
         d, i, q = walls.max_penetration(self.fx, self.fy, corners)
+        if self.nd:
+            k = self.kin[self.nq :]
+            dd, di, db = walls.max_disc_penetration(
+                self.fx, self.fy, k[:, 0].copy(), k[:, 1].copy(), self.discs[:, 2].copy()
+            )
+            if dd > d:
+                d, i, q = dd, di, self.nq + db
         return float(d), int(i), int(q)
 
     # ---------------------------------------------------------------- diagnostics
@@ -475,8 +518,9 @@ class SphModel:
         return fwx, fwy
 
     def quad_loads(self, point: tuple[float, float] | None = None) -> np.ndarray:
-        """Force of the water on each quad at the current state: (nq, 3) array of
-        Fx, Fy [N/m] and the moment [N m/m] about `point` (default: each quad's centre).
+        """Force of the water on each quad, then each disc, at the current state:
+        (nq + nd, 3) array of Fx, Fy [N/m] and the moment [N m/m] about `point` (default:
+        each body's centre: for a disc, the torque about its centre).
 
         Minus the sum of the pair pressure (+ no-slip viscous) forces that the quad's wall
         particles exert on the fluid, so fluid + walls conserve momentum.
@@ -486,9 +530,30 @@ class SphModel:
             px = np.ascontiguousarray(self.kin[:, 0])
             py = np.ascontiguousarray(self.kin[:, 1])
         else:
-            px = np.full(self.nq, float(point[0]))
-            py = np.full(self.nq, float(point[1]))
-        out: np.ndarray = walls.quad_loads(fwx, fwy, self.wx, self.wy, self.wq, self.nq, px, py)
+            px = np.full(self.nq + self.nd, float(point[0]))
+            py = np.full(self.nq + self.nd, float(point[1]))
+        out: np.ndarray = walls.quad_loads(
+            fwx, fwy, self.wx, self.wy, self.wq, self.nq + self.nd, px, py
+        )
+        return out
+
+    def disc_loads(self) -> np.ndarray:
+        """Force of the water on each rigid disc at the current state, (nd, 3): Fx, Fy [N/m]
+        and the torque about the disc's centre [N m/m]; only the discs' wall particles are
+        extrapolated and summed (as quad_loads, the same pair forces as the fluid's)."""
+        sel = self.disc_w
+        fwx = np.zeros(sel.shape[0])
+        fwy = np.zeros(sel.shape[0])
+        forces.some_wall_forces(
+            sel, self.wx, self.wy, self.wvx, self.wvy, self.wax, self.way, self.wnx, self.wny,
+            self.wm, self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wf_start,
+            self.wf_nbr, self.prm, self.wp, self.wrho, self.wvisx, self.wvisy, fwx, fwy,
+        )  # fmt: skip
+        k = self.kin[self.nq :]
+        out: np.ndarray = walls.quad_loads(
+            fwx, fwy, self.wx[sel], self.wy[sel], self.wq[sel] - self.nq, self.nd,
+            np.ascontiguousarray(k[:, 0]), np.ascontiguousarray(k[:, 1]),
+        )  # fmt: skip
         return out
 
     def surface_elevation(self, x0: float, bed: float = 0.0) -> float:

@@ -8,6 +8,11 @@ stores its quad index and its offset from the quad's reference centre (the mean 
 corners), so a quad moves its particles rigidly:
     x = c + R(theta) r0,   v = v_c + omega x r,   a = a_c + alpha x r - omega^2 r,   r = R r0.
 The kinematics of all quads are one (nq, 9) array: cx, cy, theta, vx, vy, omega, ax, ay, alpha.
+
+Rigid discs (rock, slide and impactor discs of the disc model in SPH water) are walls the same
+way: rings of particles inside the rim, the first dp/2 inside it (so the wall face is the rim),
+n_layers deep (or to the centre), each ring's particles dp apart along it; their kinematics
+follow the kin rows of the quads, one row per disc, its reference centre the disc's centre.
 """
 
 from __future__ import annotations
@@ -107,6 +112,72 @@ def quad_wall_particles(quads: np.ndarray, dp: float, n_layers: int) -> tuple[np
     n0x = np.concatenate(nxs) if nxs else np.zeros(0)
     n0y = np.concatenate(nys) if nys else np.zeros(0)
     return x, y, qi, x - cen[qi, 0], y - cen[qi, 1], n0x, n0y
+
+
+def disc_wall_particles(
+    discs: np.ndarray, dp: float, n_layers: int, first_body: int
+) -> tuple[np.ndarray, ...]:
+    """Wall particles of rigid discs (nd, 3: cx, cy, R [m]): (x, y, body, r0x, r0y, n0x, n0y,
+    area) with body = first_body + the disc's index, r0 the offset from the disc's centre,
+    n0 the outward radial normal, area [m^2] the ring area per particle (its mass / rho0).
+
+    Ring k sits at R - (k + 1/2) dp, k < n_layers, with round(2 pi r / dp) particles, every
+    other ring turned by half a spacing; a ring nearer the centre than dp/2 becomes one centre
+    particle (area: the disc left inside the last ring)."""
+    d = np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+    cols: list[list[np.ndarray]] = [[] for _ in range(8)]
+    for i, (cx, cy, rad) in enumerate(d):
+        for k in range(n_layers):
+            r = rad - (k + 0.5) * dp
+            if r < 0.5 * dp:
+                inner = rad - k * dp  # radius of the disc left inside the rings laid so far
+                parts = [np.zeros(1), np.zeros(1), np.array([0.0]), np.array([1.0]),
+                         np.array([math.pi * inner * inner])]  # fmt: skip
+            else:
+                n = max(1, round(2.0 * math.pi * r / dp))
+                phi = 2.0 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
+                parts = [r * np.cos(phi), r * np.sin(phi), np.cos(phi), np.sin(phi),
+                         np.full(n, 2.0 * math.pi * r * dp / n)]  # fmt: skip
+            rx, ry, nx, ny, area = parts
+            cols[0].append(cx + rx)
+            cols[1].append(cy + ry)
+            cols[2].append(np.full(rx.shape[0], first_body + i, dtype=np.int64))
+            cols[3].append(rx)
+            cols[4].append(ry)
+            cols[5].append(nx)
+            cols[6].append(ny)
+            cols[7].append(area)
+            if r < 0.5 * dp:
+                break
+    if not cols[0]:
+        e = np.zeros(0)
+        return e, e.copy(), np.zeros(0, np.int64), e.copy(), e.copy(), e.copy(), e.copy(), e.copy()
+    return tuple(np.concatenate(c) for c in cols)
+
+
+def disc_kinematics(discs: np.ndarray) -> np.ndarray:
+    """Kinematics (nd, 9) of discs (nd, 3: cx, cy, R [m]) at rest where they are."""
+    d = np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+    kin = np.zeros((d.shape[0], KIN_SIZE))
+    kin[:, 0:2] = d[:, 0:2]
+    return kin
+
+
+@jit()
+def max_disc_penetration(fx, fy, cx, cy, rad):  # type: ignore[no-untyped-def]
+    """Deepest fluid particle inside any disc: (depth R - distance [m], particle, disc);
+    depth <= 0: none (-inf without discs)."""
+    best = -np.inf
+    bi = -1
+    bd = -1
+    for i in range(fx.shape[0]):
+        for d in range(cx.shape[0]):
+            dep = rad[d] - math.hypot(fx[i] - cx[d], fy[i] - cy[d])
+            if dep > best:
+                best = dep
+                bi = i
+                bd = d
+    return best, bi, bd
 
 
 def fixed_kinematics(quads: np.ndarray) -> np.ndarray:
