@@ -1,11 +1,12 @@
-"""Command line: ``tsunami2d run | plan | estimate | plot`` (and subcommands of other installed
-packages, e.g. the service's ``serve``).
+"""Command line: ``tsunami2d run | plan | estimate | plot | export`` (and subcommands of other
+installed packages, e.g. the service's ``serve``).
 
 ``run`` estimates the run first and refuses one that would not fit this machine's memory or
 ``--max-hours`` (unless ``--force``), shows its progress (a bar on a terminal, a plain line every
 few seconds otherwise, nothing with ``--quiet``) and closes with a summary in the scene's own
 units; ``plan`` lists each physics term on or off with its reason; ``plot`` writes
-PNG figures of a result file.
+PNG figures of a result file (and a movie); ``export`` writes an XDMF file for ParaView and
+VisIt, or CSV files of the time series.
 """
 
 from __future__ import annotations
@@ -28,11 +29,12 @@ if TYPE_CHECKING:
 #: What ``tsunami2d --help`` says first (the module docstring is for readers of the code).
 DESCRIPTION = "Tsunami2D: simulate an impulse tsunami described in a scene file, and plot it."
 EPILOG_EXAMPLES = """\
-examples, the engine's four commands on the seed case:
-  tsunami2d plan examples/reservoir_rockfall.json      what the run will compute, and why
-  tsunami2d estimate examples/reservoir_rockfall.json  its size, memory and wall time
-  tsunami2d run examples/reservoir_rockfall.json       writes results/reservoir_rockfall.h5
-  tsunami2d plot results/reservoir_rockfall.h5         writes PNG figures next to it
+examples, the engine's commands on the seed case:
+  tsunami2d plan examples/reservoir_rockfall.json        what the run will compute, and why
+  tsunami2d estimate examples/reservoir_rockfall.json    its size, memory and wall time
+  tsunami2d run examples/reservoir_rockfall.json         writes results/reservoir_rockfall.h5
+  tsunami2d plot results/reservoir_rockfall.h5           writes PNG figures next to it
+  tsunami2d export results/reservoir_rockfall.h5 --xdmf  a file ParaView opens
 
 'tsunami2d COMMAND --help' lists a command's options."""
 
@@ -330,18 +332,74 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_plot(args: argparse.Namespace) -> int:
+def _open_for(args: argparse.Namespace, *, load_frames: bool = True) -> Any:
     from tsunami2d import open_result
-    from tsunami2d.analysis.plot import plot_result
 
     try:
-        result = open_result(args.result)
+        return open_result(args.result, load_frames=load_frames)
     except ValueError as exc:  # not a result file, or not readable yet: the user's to fix
         raise UsageError(str(exc)) from None
-    out = Path(args.out) if args.out else Path(args.result).with_suffix("")
-    for p in plot_result(result, out, n_snapshots=args.snapshots):
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from tsunami2d.analysis.plot import PlotOptionError, check_movie_path, plot_result, write_movie
+
+    try:
+        if args.movie:
+            check_movie_path(args.movie)  # before any figure: a typo should not wait for them
+        result = _open_for(args)
+        out = Path(args.out) if args.out else Path(args.result).with_suffix("")
+        options = dict(units=args.units, color=args.color)
+        paths = plot_result(result, out, n_snapshots=args.snapshots, times=args.times, **options)
+        if args.movie:
+            paths.append(write_movie(result, args.movie, fps=args.fps, **options))
+    except PlotOptionError as exc:
+        raise UsageError(f"--{exc.option}: {exc}") from None
+    for p in paths:
         print(p)
     return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from tsunami2d.results.csv_export import write_csv
+    from tsunami2d.results.xdmf import write_xdmf
+
+    if args.xdmf is None and args.csv is None:
+        raise UsageError(
+            "export: say what to write: --xdmf (a file ParaView and VisIt open) and/or "
+            "--csv DIR (the time series)"
+        )
+    if args.csv is not None and Path(args.csv).exists() and not Path(args.csv).is_dir():
+        raise UsageError(f"--csv {args.csv} is a file; give a directory for the CSV files")
+    written: list[Path] = []
+    if args.csv is not None:
+        result = _open_for(args, load_frames=False)
+        paths = write_csv(result, args.csv, units=args.units)
+        if not paths:
+            raise UsageError(
+                f"--csv: {args.result} recorded no time series; a scene records them with "
+                "outputs.runup, outputs.gauges, outputs.walls or outputs.energy"
+            )
+        written += paths
+    if args.xdmf is not None:
+        try:
+            written.append(write_xdmf(args.result, args.xdmf or None))
+        except ValueError as exc:
+            raise UsageError(f"--xdmf: {exc}") from None
+    for p in written:
+        print(p)
+    return 0
+
+
+def _one_line_errors(parser: argparse.ArgumentParser) -> None:
+    """Make ``parser`` report a bad option in one line (what is wrong and where the options are
+    listed), exit status 2, instead of argparse's usage block."""
+
+    def error(message: str) -> Any:
+        parser.exit(2, f"error: {parser.prog}: {message} ('{parser.prog} --help' lists the "
+                       "options)\n")  # fmt: skip
+
+    parser.error = error  # type: ignore[method-assign]
 
 
 def _add_plugins(sub: Any) -> None:
@@ -402,16 +460,76 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("scene")
     p.set_defaults(func=_cmd_estimate)
-    p = sub.add_parser("plot", help="write PNG figures of a result")
-    p.add_argument("result")
+    p = sub.add_parser("plot", help="write PNG figures of a result (and a movie)")
+    _one_line_errors(p)
+    p.add_argument("result", help="result file (.h5)")
     p.add_argument("--out", help="directory (default: next to the result)")
-    p.add_argument(
+    when = p.add_mutually_exclusive_group()
+    when.add_argument(
         "--snapshots",
         type=_positive_int,
         default=8,
-        help="number of snapshot figures of the zones, evenly spaced in time (default 8)",
+        metavar="N",
+        help="at most N snapshot figures (the panels of snapshots.png), at evenly spaced "
+        "times, round ones (0, 10, 20 ... s) where the frames fall on them (default 8)",
+    )
+    when.add_argument(
+        "--times",
+        type=_times,
+        metavar="T,T,...",
+        help="the snapshots' times instead, in s, e.g. --times 0,5,10,20 (each shows the "
+        "nearest frame)",
+    )
+    p.add_argument(
+        "--color",
+        choices=("body", "speed", "pressure"),
+        default=None,
+        help="snapshots: each role in its own colour (body), or the water by speed, or SPH "
+        "water by pressure (default: speed for SPH water, body otherwise)",
+    )
+    p.add_argument(
+        "--units",
+        choices=("SI", "US"),
+        default=None,
+        help="unit system of the axes (default: the scene's)",
+    )
+    p.add_argument(
+        "--movie",
+        metavar="FILE",
+        help="also render every frame to a video, .mp4 (needs pip install imageio-ffmpeg) "
+        "or .gif, stamped with the time",
+    )
+    p.add_argument(
+        "--fps", type=_positive_float, default=10.0, help="frames per second of --movie (10)"
     )
     p.set_defaults(func=_cmd_plot)
+    p = sub.add_parser(
+        "export", help="write an XDMF file for ParaView/VisIt, or CSV of the time series"
+    )
+    _one_line_errors(p)
+    p.add_argument("result", help="result file (.h5)")
+    p.add_argument(
+        "--xdmf",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="write an XDMF file that ParaView and VisIt open: the frames of the discs, SPH "
+        "particles and elements, by reference to the result (default: beside it, "
+        "RESULT.xdmf)",
+    )
+    p.add_argument(
+        "--csv",
+        metavar="DIR",
+        help="write every time series (run-up, gauges, wall loads, energy) as CSV files into "
+        "DIR, units in the headers",
+    )
+    p.add_argument(
+        "--units",
+        choices=("SI", "US"),
+        default=None,
+        help="unit system of the CSV files (default: the scene's; XDMF is SI)",
+    )
+    p.set_defaults(func=_cmd_export)
     _add_plugins(sub)
     args = ap.parse_args(argv)
     from tsunami2d.core.errors import SceneFileError, SceneTooLarge
@@ -449,6 +567,22 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
     return value
+
+
+def _times(text: str) -> list[float]:
+    """argparse type: comma-separated times >= 0 in s ("0,5,10,20")."""
+    times = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{part.strip()!r} in {text!r} is not a number; give times in s, e.g. 0,5,10,20"
+            ) from None
+        if not (value >= 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"times are >= 0 s, not {part.strip()}")
+        times.append(value)
+    return times
 
 
 def _positive_float(text: str) -> float:
