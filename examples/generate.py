@@ -3,7 +3,8 @@
     python examples/generate.py
 
 Each scene is in US units (ft, lbf, s, pcf), like the paper's; geometry in plain numbers so the
-JSON stays readable. The seed case (reservoir_rockfall.json) is not generated here.
+JSON stays readable. The seed case (reservoir_rockfall.json) is not generated here; its SPH
+version (reservoir_rockfall_sph.json) is made from it.
 """
 
 from __future__ import annotations
@@ -206,9 +207,43 @@ def submarine_landslide() -> dict[str, Any]:
     )  # fmt: skip
 
 
+#: Spacing of the seed case's SPH water, ft: the rock discs (radius 10 ft) are then 8 dp across
+#: (4 dp, the least the engine takes, let water caught under the rock reach 1.27 rho0 at 13 s).
+SEED_SPH_SPACING = 2.5
+#: Element thickness of the SPH seed case, ft, measured vertically: at least the SPH kernel's
+#: support 2h = 10 ft across the 40 deg slope (the paper's 10 ft elements are thinner than it
+#: is on the slopes once it is measured square to them).
+SEED_SPH_THICKNESS = 15.0
+
+
+def reservoir_rockfall_sph() -> dict[str, Any]:
+    """The seed case (reservoir_rockfall.json) with its water as SPH: the same geometry, rock
+    and disturbance, the water body model 'sph' at SEED_SPH_SPACING, the basal elements
+    thickened downwards (their top faces unchanged) to SEED_SPH_THICKNESS."""
+    sc = json.loads((HERE / "reservoir_rockfall.json").read_text())
+    sc["name"] = "reservoir_rockfall_sph"
+    sc["description"] = (
+        "The paper's reservoir rockfall (reservoir_rockfall.json) with its water as SPH "
+        f"(spacing {SEED_SPH_SPACING:g} ft, 100 ft deep: H/dp = {100 / SEED_SPH_SPACING:g}) and "
+        "the rock as the paper's discs, coupled two-way; the basal elements thickened "
+        f"downwards to {SEED_SPH_THICKNESS:g} ft (their surfaces unchanged)."
+    )
+    w = sc["bodies"][0]
+    w["model"] = "sph"
+    w["sph"] = {"spacing": SEED_SPH_SPACING}
+    w["fill"] = {"polygon": w["fill"]["polygon"]}
+    sc["materials"]["water"] = {"unit_weight": sc["materials"]["water"]["unit_weight"]}
+    for e in sc["elements"]:
+        if e["name"] != "cliff":  # a 200 ft block already
+            (x0, y0), (x1, y1), _, _ = e["corners"]
+            t = SEED_SPH_THICKNESS
+            e["corners"] = [[x0, y0], [x1, y1], [x1, y1 - t], [x0, y0 - t]]
+    return sc
+
+
 if __name__ == "__main__":
     for make in (fault_offset, tectonic_tilt, earthquake_reservoir, meteor_impact, breakwater,
-                 submarine_landslide):  # fmt: skip
+                 submarine_landslide, reservoir_rockfall_sph):  # fmt: skip
         sc = make()
         (HERE / f"{sc['name']}.json").write_text(json.dumps(sc, indent=1) + "\n")
         print(sc["name"])

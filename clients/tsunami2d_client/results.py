@@ -259,7 +259,7 @@ class Energy:
     """Energy budget (J) against ``time`` (s): kinetic, potential, elastic, cumulative dissipated
     (damping, friction) and input, cumulative ``removed`` (kinetic energy of discs that left
     the domain; empty from a service that does not send it), the balance error and its largest
-    magnitude as a fraction of the initial potential energy."""
+    magnitude as a fraction of the initial potential energy or the work put in, the larger."""
 
     time: np.ndarray
     kinetic: np.ndarray

@@ -159,7 +159,7 @@ def _summary_lines(summary: Any, units: str) -> list[str]:
         elif key == "energy" and rec:
             lines.append(
                 f"energy balance    max error {100 * rec['max_balance_error_fraction']:.3g} % "
-                "of the initial potential energy"
+                "of the initial potential energy or the work put in (the larger)"
             )
     for w in s.warnings:
         lines.append(f"warning           {w}")

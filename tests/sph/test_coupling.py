@@ -7,7 +7,6 @@ elements) and the SphModel around the disc, as `tsunami2d.run.sph_solids` does f
 from __future__ import annotations
 
 import copy
-import math
 import pathlib
 from typing import Any
 
@@ -17,45 +16,15 @@ import pytest
 from pydantic import ValidationError
 
 import tsunami2d
+from tsunami2d.analysis import validation_solids as V
+from tsunami2d.analysis.validation_solids import G, tank_quads
 from tsunami2d.coupling import SphDiscCoupling
-from tsunami2d.dem.stepper import Stepper
-from tsunami2d.planning.terms import make_plan
-from tsunami2d.scene import parse_scene, to_si
-from tsunami2d.setup.model import build_model
-from tsunami2d.setup.timestep import critical_time_step
-from tsunami2d.sph import SphModel, SphParams, sound_speed
-
-G = 9.80665  # the disc model's default gravity; the SPH water is given the same
-
-
-def tank_quads(width: float, top: float, thick: float) -> list[list[tuple[float, float]]]:
-    """Bed, left and right walls of a tank [0, width] x [0, top], ``thick`` m thick."""
-    return [
-        [(-thick, -thick), (width + thick, -thick), (width + thick, 0.0), (-thick, 0.0)],
-        [(-thick, 0.0), (0.0, 0.0), (0.0, top), (-thick, top)],
-        [(width, 0.0), (width + thick, 0.0), (width + thick, top), (width, top)],
-    ]
 
 
 def coupled(width: float, depth: float, dp: float, disc: tuple[float, float, float],
             density: float) -> SphDiscCoupling:  # fmt: skip
-    """A tank of still SPH water (spacing dp) with one free disc (x, y, r [m]) of ``density``."""
-    p = SphParams(dp=dp, c0=sound_speed(G, depth, 1.0), gravity=(0.0, -G))
-    quads = tank_quads(width, 2.0 * depth, p.n_layers * dp)
-    scene = {
-        "materials": {"solid": {"density": density, "normal_stiffness": 1e8},
-                      "wall": {"density": 2600.0, "normal_stiffness": 1e8}},
-        "bodies": [{"name": "solid", "material": "solid", "role": "rock", "discs": [list(disc)]}],
-        "elements": [{"name": f"e{i}", "material": "wall", "corners": [list(c) for c in q]}
-                     for i, q in enumerate(quads)],
-        "run": {"duration": 1.0, "turn_on": {"skip": True}},
-    }  # fmt: skip
-    si = to_si(parse_scene(scene))
-    model = build_model(si)
-    s = Stepper(model, make_plan(si), 0.2 * critical_time_step(model)[0])
-    water = [(0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth)]
-    m = SphModel.from_polygons(p, [water], quads, discs=np.array([disc]))
-    return SphDiscCoupling(m, s, np.array([0]))
+    """validation_solids.disc_in_tank (see there)."""
+    return V.disc_in_tank(width, depth, dp, disc, density)
 
 
 def test_a_sinking_disc_exchanges_momentum_with_the_water_exactly() -> None:
@@ -105,27 +74,6 @@ def test_a_coupled_run_is_bitwise_the_same_on_one_and_two_threads() -> None:
     assert np.array_equal(out[0][1], out[1][1])
 
 
-def segment_below(z: float, r: float) -> float:
-    """Area [m^2] of a disc of radius r below a line z above its centre."""
-    z = max(-r, min(r, z))
-    return r * r * (math.pi - math.acos(z / r)) + z * math.sqrt(r * r - z * z)
-
-
-def archimedes_centre(area_water: float, width: float, r: float, ratio: float) -> float:
-    """Centre height [m] of a disc (radius r, density ratio to water < 1) floating in a tank
-    of the given width holding area_water of water: the level y_s = (A_w + ratio pi r^2) / W
-    and the disc's immersed area ratio pi r^2 below it (bisection on the segment area)."""
-    level = (area_water + ratio * math.pi * r * r) / width
-    lo, hi = -r, r
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        if segment_below(mid, r) < ratio * math.pi * r * r:
-            lo = mid
-        else:
-            hi = mid
-    return level - 0.5 * (lo + hi)
-
-
 @pytest.mark.slow
 def test_a_light_disc_floats_at_its_archimedes_draught() -> None:
     """Reference: Archimedes. A disc of density 600 kg/m^3 (D = 8 dp) set on the surface of
@@ -135,21 +83,8 @@ def test_a_light_disc_floats_at_its_archimedes_draught() -> None:
     draught at which its weight equals the water it displaces. Measured: -1.4 % at D = 10 dp,
     the SPH surface sitting dp/2 above the top particles' centres and the disc's wall face at
     its rim."""
-    width, depth, dp, r, ratio = 0.5, 0.25, 0.0125, 0.05, 0.6
-    c = coupled(width, depth, dp, (0.25, depth, r), ratio * 1000.0)
-    m = c.sph
-    area = float(m.fm.sum()) / m.params.rho0
-    y_eq = archimedes_centre(area, width, r, ratio)
-    level = (area + ratio * math.pi * r * r) / width
-    ys = []
-    while m.t < 1.5:
-        c.step()
-        if m.t > 0.5:
-            ys.append(c.state()["y"][0])
-    c.check()
-    draught = level - (float(np.mean(ys)) - r)
-    expected = level - (y_eq - r)
-    assert draught == pytest.approx(expected, rel=0.05), (draught, expected)
+    f = V.floating_disc(dp=0.0125, diameter_over_dp=8.0, ratio=0.6, t_end=1.5)
+    assert f.draught == pytest.approx(f.expected, rel=0.05), (f.draught, f.expected)
 
 
 # -- through a scene -------------------------------------------------------------------------
@@ -176,6 +111,21 @@ def rock_in_tank(dp: float = 0.02, radius: float = 0.05) -> dict[str, Any]:
         "outputs": {"sample_interval": 0.02, "walls": [{"element": "left"}],
                     "gauges": {"x": [0.1]}, "frames": {"interval": 0.05, "velocity": True}},
     }  # fmt: skip
+
+
+def test_the_estimate_counts_the_solid_discs_and_their_steps() -> None:
+    """The estimate of a coupled scene: the lattice's particle count (0.6 m x 0.3 m over
+    dp^2 = 450), the one disc, and a wall time above the water's alone (the disc model's
+    steps and the coupling's round trip per SPH step)."""
+    scene = tsunami2d.parse_scene(rock_in_tank())
+    e = tsunami2d.estimate(scene)
+    assert e.n_sph_particles == 450 and e.n_discs == 1
+    alone = copy.deepcopy(rock_in_tank())
+    alone["bodies"].pop(1)
+    alone["disturbances"] = []
+    e_water = tsunami2d.estimate(tsunami2d.parse_scene(alone))
+    assert e.expected_wall_time > e_water.expected_wall_time
+    assert e.dynamic_steps >= e_water.dynamic_steps  # c0 counts the rock's fall speed
 
 
 def test_discs_narrower_than_the_kernel_support_are_refused_at_their_field() -> None:
@@ -215,3 +165,59 @@ def test_a_rock_dropped_into_sph_water_through_simulate(tmp_path: pathlib.Path) 
     assert pos[-1, 1] > fall + 0.05  # the water slowed it
     assert r.gauges is not None
     assert np.nanmax(r.gauges.elevation[:, 0]) > 0.005
+
+
+def test_water_caught_inside_a_disc_is_put_back_with_its_momentum_booked() -> None:
+    """Reference: conservation of momentum and the energy balance. Three fluid particles are
+    moved inside a still disc (as water squeezed through its ring in a gap narrower than a
+    spacing would be); the watchdog puts them back dp/2 outside the rim, at rest with the
+    disc, and books what they gained: the disc gets minus the momentum change (exactly), and
+    the energy balance (kinetic + potential + ... + put_back - wall) is unchanged to
+    round-off."""
+    c = coupled(0.6, 0.4, 0.02, (0.3, 0.2, 0.08), 2000.0)
+    m = c.sph
+    e0 = m.energies().balance
+    far = np.argsort(np.hypot(m.fx - 0.3, m.fy - 0.2))[-3:]  # three particles far away
+    m.fx[far] = 0.3 + np.array([0.02, -0.03, 0.0])
+    m.fy[far] = 0.2 + np.array([0.01, 0.0, -0.05])
+    m.fvx[far] = m.fvx_m[far] = 0.5
+    moved_energy = m.energies().balance - e0  # the test's own move changed the books
+    p_water = np.array([np.sum(m.fm * m.fvx), np.sum(m.fm * m.fvy)])
+    m.check()
+    assert m.put_back == 3
+    d = np.hypot(m.fx - 0.3, m.fy - 0.2)
+    assert d.min() >= 0.08 + 0.01 - 1e-12  # outside the rim by dp/2
+    gained = np.array([np.sum(m.fm * m.fvx), np.sum(m.fm * m.fvy)]) - p_water
+    np.testing.assert_allclose(m.put_back_impulse[0, :2], gained, rtol=1e-12, atol=1e-12)
+    assert m.energies().balance - e0 == pytest.approx(moved_energy, abs=1e-9 * abs(e0))
+    v0 = c.state()["v"][0].copy()
+    c.step()  # the disc takes minus what the water gained (plus one step of water load)
+    assert not m.put_back_impulse.any()
+    # one step's water load is ~1 % of it here (dt = 2e-4 s)
+    assert c.impulse[0, 0] == pytest.approx(-gained[0] * c.thickness, rel=0.05)
+    mass = 1.0 / float(c.dem.inv_m[0])
+    assert (c.state()["v"][0][0] - v0[0]) * mass == pytest.approx(c.impulse[0, 0], rel=1e-9)
+
+
+def test_water_crushed_between_solids_is_taken_out_with_its_energy_booked() -> None:
+    """With exclusion on (runs with solid discs), a particle whose density leaves the
+    watchdog's band is taken out (DualSPHysics' RhopOut) instead of failing the run: the
+    count, the NaN in the initial order, and the energy balance unchanged (its kinetic,
+    potential and compression energy booked as excluded). Without it the watchdog fails."""
+    c = coupled(0.6, 0.4, 0.02, (0.3, 0.2, 0.08), 2000.0)
+    m = c.sph
+    k = 7
+    m.frho[k] = 1.5 * m.params.rho0
+    m.frho_m[k] = m.frho[k]
+    with pytest.raises(tsunami2d.sph.SphWatchdogError, match="density outside"):
+        m.check()
+    m.exclude_out_of_band = True
+    e0 = m.energies().balance
+    n0 = m.n_fluid
+    gone = int(m.fluid_id[k])
+    m.check()
+    assert m.excluded == 1 and m.n_fluid == n0 - 1
+    assert m.energies().balance == pytest.approx(e0, rel=1e-12)
+    x, _ = m.positions_in_initial_order()
+    assert np.isnan(x[gone]) and np.isfinite(np.delete(x, gone)).all()
+    c.step()  # and the run goes on

@@ -18,8 +18,8 @@ One coupling step, from t_n:
      per metre) as a velocity kick, and T_n dt_n as a spin kick: the water received
      -F_n over the same dt_n, so water + discs exchange no net momentum;
   4. the disc model takes the whole steps that bring its clock nearest to t_{n+1};
-  5. the discs' new positions, velocities and accelerations (the velocity change over the
-     coupling step) move their wall particles.
+  5. the discs' new positions (carried at their velocity to t_{n+1}), velocities and
+     accelerations (the velocity change over the coupling step) move their wall particles.
 Steps 3-4 are a kick then drifts of the disc model's leapfrog: first order in the splitting,
 which is below the SPH step (the disc lags the water by less than half a disc step).
 """
@@ -83,13 +83,17 @@ class SphDiscCoupling:
         return np.stack([s.vx[i], s.vy[i], s.om[i]], axis=1)
 
     def _push(self, acc: np.ndarray) -> None:
-        """Give the SPH discs the disc model's current kinematics."""
+        """Give the SPH discs the disc model's kinematics, its positions carried at their
+        velocity from the disc clock to the SPH clock (less than half a disc step), so the
+        walls move by v dt every SPH step, not in jumps of the disc step."""
         s = self.dem
         i = self._slot()
+        lag = (self.sph.t - self.t0) - (s.time_of_positions - self.t0_dem)
+        v = self._v
         kin = np.zeros((self.sph.nd, KIN_SIZE))
-        kin[:, 0] = s.x[i]
-        kin[:, 1] = s.y[i]
-        kin[:, 2] = s.th[i]
+        kin[:, 0] = s.x[i] + v[:, 0] * lag
+        kin[:, 1] = s.y[i] + v[:, 1] * lag
+        kin[:, 2] = s.th[i] + v[:, 2] * lag
         kin[:, 3:6] = self._v
         kin[:, 6:9] = acc
         self.sph.set_discs(kin)
@@ -102,6 +106,9 @@ class SphDiscCoupling:
         m.step(1, check=False)
         dt = m.dt
         f = loads * (self.thickness * dt)  # impulse [N s, N m s]
+        # and minus what water put back out of the discs gained (SphModel.put_back_from_discs)
+        f -= m.put_back_impulse * self.thickness
+        m.put_back_impulse[:] = 0.0
         i = self._slot()
         free = s.free[i] == 1  # held and prescribed discs do not feel the water
         k = i[free]

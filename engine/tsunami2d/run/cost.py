@@ -282,6 +282,10 @@ SPH_PARTICLE_STEPS_PER_S = 2.4e6
 SPH_MEMORY_PER_PARTICLE_KB = 2.0
 #: The adaptive SPH step is CFL h / (c0 + |v|max + ...): the flow's speed taken as 0.1 c0.
 SPH_MACH = 0.1
+#: Solid discs in SPH water: the coupling's Python round trip per SPH step (the discs' loads,
+#: a disc-model call, their kinematics), s; measured 0.28 ms for one disc in a 2340-particle
+#: tank on one thread (docs/sph.md).
+COUPLING_STEP_S = 3.0e-4
 
 
 def _estimate_sph(si: Any) -> Estimate:
@@ -299,11 +303,28 @@ def _estimate_sph(si: Any) -> Estimate:
     dt = st.cfl * h / (c0 * (1.0 + SPH_MACH))
     steps = int(math.ceil(si.run.duration / dt))
     wall = n * steps / SPH_PARTICLE_STEPS_PER_S
+    n_discs, disc_steps, dt_discs = 0, 0, math.nan
+    if any(b.model == "discs" for b in si.bodies):
+        # Solid discs: the disc model's own steps, and the coupling's round trip per SPH step.
+        from tsunami2d.run.sph_solids import disc_bodies
+        from tsunami2d.setup.model import build_model
+        from tsunami2d.setup.timestep import time_step
+
+        ds = disc_bodies(si)
+        model = build_model(ds, settle_fills=False)
+        dt_discs = time_step(ds, model)[0]
+        n_discs = model.n_discs
+        disc_steps = int(math.ceil(si.run.duration / dt_discs))
+        coef, _ = throughput_model()
+        wall += disc_steps * (coef["c0"] + coef["c1"] * n_discs) + steps * COUPLING_STEP_S
     return Estimate(
-        n_discs=0, n_elements=len(si.elements), dt=dt, dt_critical=dtc, dynamic_steps=steps,
-        max_turn_on_steps=0, particle_steps=n * steps, wall_time=wall,
-        expected_particle_steps=n * steps, expected_wall_time=wall,
-        memory_mb=BASE_MEMORY_MB + SPH_MEMORY_PER_PARTICLE_KB * n / 1024.0,
-        throughput=f"SPH, nominal {SPH_PARTICLE_STEPS_PER_S:.2g} particle-steps/s",
+        n_discs=n_discs, n_elements=len(si.elements), dt=dt, dt_critical=dtc,
+        dynamic_steps=steps, max_turn_on_steps=0, particle_steps=n * steps + n_discs * disc_steps,
+        wall_time=wall, expected_particle_steps=n * steps + n_discs * disc_steps,
+        expected_wall_time=wall,
+        memory_mb=BASE_MEMORY_MB + SPH_MEMORY_PER_PARTICLE_KB * n / 1024.0
+        + MEMORY_PER_DISC_KB * n_discs / 1024.0,
+        throughput=f"SPH, nominal {SPH_PARTICLE_STEPS_PER_S:.2g} particle-steps/s"
+        + (f"; {n_discs} solid discs at dt = {dt_discs:.3g} s, coupled" if n_discs else ""),
         n_sph_particles=n,
     )  # fmt: skip

@@ -487,7 +487,9 @@ class EnergyRecorder:
         a = np.asarray(self.rows)
         total = a[:, 0] + a[:, 1] + a[:, 2] + a[:, 3] - a[:, 4] + a[:, 5]
         e0 = total[0]
-        scale = max(abs(a[0, 1]), 1e-300)
+        # the energy that went through the model: the initial potential energy, or the work
+        # put in where that is larger (a rock falling into SPH water put in 3 times it)
+        scale = max(abs(a[0, 1]), float(np.max(np.abs(a[:, 4]))), 1e-300)
         return {
             "initial_total": float(e0),
             "final_total": float(total[-1]),

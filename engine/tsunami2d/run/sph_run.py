@@ -3,8 +3,8 @@ there is no gravity turn-on; the dynamic analysis runs in chunks between samples
 with the same recorders (run-up, gauges, wall forces and the design check, energy) and the same
 HDF5 layout as disc water (docs/results-format.md), SPH frames under ``particles/sph``.
 
-Wall loads are the instant loads at each sample (the disc runs record interval means): the
-peaks and the impulse are at the sample interval's resolution.
+Wall loads are, as for disc water, interval means with the largest load at any step (the
+compiled step loop sums each step's forces on the recorded elements' wall particles).
 """
 
 from __future__ import annotations
@@ -38,6 +38,20 @@ from tsunami2d.scene.schema import Scene
 from tsunami2d.setup.materials import density, scene_gravity
 from tsunami2d.setup.sph_water import SphWaterSetup, build_sph_water
 from tsunami2d.sph import SphModel, SphParams, SphWatchdogError
+from tsunami2d.sph.forces import (
+    TA_DT,
+    TA_FIRST,
+    TA_FN_MAX,
+    TA_FN_T,
+    TA_FX,
+    TA_FX_PEAK,
+    TA_FX_T,
+    TA_FY,
+    TA_M,
+    TA_M_AT_FN,
+    TA_M_PEAK,
+    TA_M_T,
+)
 
 #: A fluid particle is wet on an element within this many spacings of its surface.
 WET_SPACINGS = 1.5
@@ -148,8 +162,11 @@ def _bed_at(corners: np.ndarray, x: float, water_bottom: float) -> float:
 
 
 class SphWallRecorder(WallRecorder):
-    """Wall forces of SPH water on one element: the pressure (and viscous) forces on its wall
-    particles, instant at each sample, with the push per height bin of its face."""
+    """Wall forces of SPH water on one element, as for disc water: each row the mean over the
+    steps of its sample interval (each step's load weighted by its time step; the first row,
+    the instant t = 0) of the pressure (and viscous) forces on the element's wall particles,
+    with the push per height bin of its face and the largest loads at any step of the
+    interval (the compiled step loop adds them: SphModel.track_quad)."""
 
     def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup, si: Scene,
                  writer: ResultWriter | None) -> None:  # fmt: skip
@@ -160,33 +177,52 @@ class SphWallRecorder(WallRecorder):
         self._setup(spec, e, setup.corners[e], target, si.thickness, unit_weight, g, writer)
         self.setup = setup
         self.water_density = setup.rho0
+        self.slot = m.track_quad(e, (float(self.point[0]), float(self.point[1])),
+                                 (float(self.normal[0]), float(self.normal[1])), self.ymin,
+                                 float(self.edges[-1]), spec.pressure_bins)  # fmt: skip
 
-    def sample(self, s: Any, t: float, step: int) -> None:
-        m: SphModel = s
-        fwx, fwy = m.wall_forces()
-        k = m.wq == self.e
-        fx, fy = fwx[k], fwy[k]
+    def _now(self, m: SphModel) -> tuple[float, float, float, np.ndarray]:
+        """(Fx, Fy N/m, M N m/m, push per bin N/m) on the element at the current state."""
+        k = np.flatnonzero(m.wq == self.e)
+        fx, fy = m.some_wall_forces(k)
         Fx, Fy = float(fx.sum()), float(fy.sum())
         M = float(np.sum((m.wx[k] - self.point[0]) * fy - (m.wy[k] - self.point[1]) * fx))
         n = self.normal
         push = -(fx * n[0] + fy * n[1])
-        p = np.histogram(m.wy[k], bins=self.edges, weights=push)[0]
-        fn = -(Fx * n[0] + Fy * n[1])
-        if fn > 0 and math.isnan(self.first_load) and t > 0:
-            self.first_load = t
+        return Fx, Fy, M, np.histogram(m.wy[k], bins=self.edges, weights=push)[0]
+
+    def sample(self, s: Any, t: float, step: int) -> None:
+        m: SphModel = s
+        a = m.tacc[self.slot]
+        span = float(a[TA_DT])
+        if span > 0.0:
+            Fx, Fy, M = (float(a[c]) / span for c in (TA_FX, TA_FY, TA_M))
+            p = m.tbin[self.slot, : self.spec.pressure_bins] / span
+            peaks = (float(a[TA_FN_T]), float(a[TA_FN_MAX]), float(a[TA_M_AT_FN]),
+                     float(a[TA_FX_T]), float(a[TA_FX_PEAK]), float(a[TA_M_T]),
+                     float(a[TA_M_PEAK]))  # fmt: skip
+            if a[TA_FIRST] >= 0.0 and math.isnan(self.first_load):
+                self.first_load = float(a[TA_FIRST])
+        else:  # the first row: the instant itself
+            Fx, Fy, M, p = self._now(m)
+            n = self.normal
+            peaks = (t, -(Fx * n[0] + Fy * n[1]), M, t, Fx, t, M)
+        m.clear_tracked(self.slot)
         wet = _near(m, _corners(m, self.setup), np.array([self.e]), np.ones(m.n_fluid, bool))
         if wet.size:
             self.max_depth = max(self.max_depth, float(m.fy[wet].max()) + 0.5 * m.params.dp
                                  - self.ymin)  # fmt: skip
-        # Instant loads: each peak is at the sample itself (dt only converts t - tp = 0).
-        self._append(t, step, Fx, Fy, M, p, (t, fn, M, t, Fx, t, M), 1.0)
+        # the peaks' step indices: back from this one at the run's mean step
+        self._append(t, step, Fx, Fy, M, p, peaks, t / step if step > 0 else 1.0)
 
 
 class SphEnergyRecorder(EnergyRecorder):
     """The SPH water's books, J for the scene's thickness: kinetic, potential above the lowest
     particle at t = 0, elastic (compression), dissipated (artificial viscosity and density
-    diffusion), input (work of the walls on the water) and removed (none: no particle is
-    taken out)."""
+    diffusion, and what water put back out of solids lost), input (work of the walls and
+    solid discs on the water) and removed (the energy of particles taken out for a density
+    outside the band, in runs with solid discs). The solid discs'
+    own energy is not in these books yet."""
 
     def __init__(self, m: SphModel, thickness: float, writer: ResultWriter | None) -> None:
         self.thickness = thickness
@@ -198,7 +234,8 @@ class SphEnergyRecorder(EnergyRecorder):
         e = s.energies()
         w = self.thickness
         row = (e.kinetic * w, (e.potential + self.pe0) * w, e.internal * w,
-               (e.viscous + e.diffusion) * w, e.wall * w, 0.0)  # fmt: skip
+               (e.viscous + e.diffusion + e.put_back) * w, e.wall * w,
+               e.excluded * w)  # fmt: skip
         self._append(t, step, row)
 
 
@@ -227,12 +264,12 @@ class SphFrameRecorder:
         self.count += 1
         if self.ts is None:
             return
-        inv = m.initial_order()
         p = m.params
-        self.ts[0].append(step, t, np.stack([m.fx[inv], m.fy[inv]], axis=1))
-        self.ts[1].append(step, t, np.stack([m.fvx[inv], m.fvy[inv]], axis=1))
-        self.ts[2].append(step, t, p.c0**2 * (m.frho[inv] - p.rho0))
-        self.ts[3].append(step, t, m.frho[inv])
+        f = m.by_initial_id  # NaN for particles taken out
+        self.ts[0].append(step, t, f(np.stack([m.fx, m.fy], axis=1)))
+        self.ts[1].append(step, t, f(np.stack([m.fvx, m.fvy], axis=1)))
+        self.ts[2].append(step, t, f(p.c0**2 * (m.frho - p.rho0)))
+        self.ts[3].append(step, t, f(m.frho))
         self.ts[4].append(step, t, _corners(m, self.setup))
 
     def summary(self) -> dict[str, Any]:
@@ -249,6 +286,7 @@ def warm_up_sph() -> float:
     m.step(2)
     m.energies()
     m.wall_forces()
+    m.some_wall_forces(np.arange(2))
     m.neighbour_counts()
     return time.perf_counter() - t0
 
@@ -277,6 +315,8 @@ def simulate_sph(
         if solids is not None:
             solids.stepper.governor = governor
             solids.couple(m)
+            # water crushed between solids: taken out, not the run's failure (docs/sph.md)
+            m.exclude_out_of_band = True
         t_compile = warm_up_sph() + (time.perf_counter() - c0 if solids is not None else 0.0)
         writer = None
         if out is not None:
@@ -312,13 +352,25 @@ def simulate_sph(
             if writer is not None:
                 writer.close(status="incomplete", diagnosis=repr(exc))
             raise
+        if m.excluded:
+            warnings.append(
+                f"{m.excluded} water particles were taken out of the run for a density outside "
+                f"[{1 - m.params.rho_band:g}, {1 + m.params.rho_band:g}] rho0 (water crushed in "
+                "a gap under the spacing between solids; their energy is booked as removed)"
+            )
+        if m.put_back:
+            warnings.append(
+                f"{m.put_back} times a water particle was found inside a solid disc and put back "
+                "on its surface: water caught in a gap narrower than the spacing (docs/sph.md); "
+                "a smaller sph.spacing leaves fewer such gaps"
+            )
         wall = time.perf_counter() - wall0
         steps = m.n_steps
         s = None if solids is None else solids.stepper
         summary = RunSummary(
             status=status, path=str(out) if out is not None else None, n_discs=n_discs,
             n_elements=len(si.elements), dt=m.t / max(steps, 1),
-            dt_critical=math.nan if solids is None else solids.dt_critical,
+            dt_critical=math.nan,  # the SPH step is adaptive; the discs' is in the metadata
             steps=steps, turn_on_steps=0 if solids is None else solids.turn_on_steps,
             turn_on_time=0.0 if solids is None else solids.turn_on_time, wall_time=wall,
             compile_time=t_compile,

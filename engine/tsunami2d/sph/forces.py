@@ -408,3 +408,78 @@ def some_wall_forces(  # type: ignore[no-untyped-def]
             w, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm, wf_start,
             wf_nbr, prm,
         )  # fmt: skip
+
+
+# Tracked walls (the recorded elements' loads at every step): geometry per slot, TG_*
+TG_PX = 0  # moment point x [m]
+TG_PY = 1
+TG_NX = 2  # outward normal of the loaded face (push = -F . n)
+TG_NY = 3
+TG_YMIN = 4  # the face's foot and bin height [m], number of bins
+TG_DBIN = 5
+TG_NBINS = 6
+TG_SIZE = 7
+# accumulators per slot, TA_*: dt-weighted sums and the interval's step peaks
+TA_FX = 0  # sum Fx dt [N s/m]
+TA_FY = 1
+TA_M = 2  # sum M dt [N m s/m]
+TA_DT = 3  # sum dt [s]
+TA_FN_MAX = 4  # largest normal push [N/m], its time [s], the moment then
+TA_FN_T = 5
+TA_M_AT_FN = 6
+TA_FX_PEAK = 7  # largest |Fx| (signed) and its time
+TA_FX_T = 8
+TA_M_PEAK = 9  # largest |M| (signed) and its time
+TA_M_T = 10
+TA_FIRST = 11  # first time the normal push was > 0 (nan: not yet)
+TA_SIZE = 12
+
+
+@jit(error_model="numpy")
+def track_walls(  # type: ignore[no-untyped-def]
+    trk_w, trk_s, tgeo, t, dt, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm,
+    wf_start, wf_nbr, prm, tsum, tacc, tbin,
+):  # fmt: skip
+    """Add the loads of the tracked wall particles trk_w (slot trk_s) at the state of time t
+    [s] (the wall state of the last wall_extrapolate, as the fluid pass of this step sees it)
+    to the slots' accumulators for a step of dt [s]: tacc (TA_*), tbin (push per bin x dt).
+    Serial, in the fixed order of trk_w: the same sums on any number of threads. tsum is
+    scratch (n_slots, 3)."""
+    ns = tgeo.shape[0]
+    for q in range(ns):
+        tsum[q, 0] = 0.0
+        tsum[q, 1] = 0.0
+        tsum[q, 2] = 0.0
+    for k in range(trk_w.shape[0]):
+        w = trk_w[k]
+        q = trk_s[k]
+        sx, sy = _wall_force(w, wx, wy, wvisx, wvisy, wrho, wp, wm, fx, fy, fvx, fvy, frho, fm,
+                             wf_start, wf_nbr, prm)  # fmt: skip
+        tsum[q, 0] += sx
+        tsum[q, 1] += sy
+        tsum[q, 2] += (wx[w] - tgeo[q, TG_PX]) * sy - (wy[w] - tgeo[q, TG_PY]) * sx
+        nb = int(tgeo[q, TG_NBINS])
+        b = int(math.floor((wy[w] - tgeo[q, TG_YMIN]) / tgeo[q, TG_DBIN]))
+        b = min(max(b, 0), nb - 1)
+        tbin[q, b] -= (sx * tgeo[q, TG_NX] + sy * tgeo[q, TG_NY]) * dt
+    for q in range(ns):
+        Fx = tsum[q, 0]
+        Fy = tsum[q, 1]
+        M = tsum[q, 2]
+        tacc[q, TA_FX] += Fx * dt
+        tacc[q, TA_FY] += Fy * dt
+        tacc[q, TA_M] += M * dt
+        tacc[q, TA_DT] += dt
+        fn = -(Fx * tgeo[q, TG_NX] + Fy * tgeo[q, TG_NY])
+        if fn > tacc[q, TA_FN_MAX]:
+            tacc[q, TA_FN_MAX] = fn
+            tacc[q, TA_FN_T] = t
+            tacc[q, TA_M_AT_FN] = M
+        if abs(Fx) > abs(tacc[q, TA_FX_PEAK]):
+            tacc[q, TA_FX_PEAK] = Fx
+            tacc[q, TA_FX_T] = t
+        if abs(M) > abs(tacc[q, TA_M_PEAK]):
+            tacc[q, TA_M_PEAK] = M
+            tacc[q, TA_M_T] = t
+        if fn > 0.0 and t > 0.0 and not (tacc[q, TA_FIRST] >= 0.0):
+            tacc[q, TA_FIRST] = t

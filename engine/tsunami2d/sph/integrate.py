@@ -27,6 +27,7 @@ from tsunami2d.sph.forces import (
     fluid_rates,
     fluid_volumes,
     max_list_length,
+    track_walls,
     wall_extrapolate,
 )
 
@@ -141,12 +142,19 @@ def run_chunk(  # type: ignore[no-untyped-def]
     mumax,
     fvol,
     nt,
+    trk_w,
+    trk_s,
+    tgeo,
+    tacc,
+    tbin,
 ):
     """Run steps in place until a stop condition; returns (steps done, RC_* reason code).
 
     fx0, fy0: fluid positions at the last list build; state: ST_* clock (updated);
     books: BK_* cumulative energies (updated); drho..fvol: work arrays of fluid_rates (fvol
-    recomputed here at entry); nt: the number of threads (fluid_rates' ranges).
+    recomputed here at entry); nt: the number of threads (fluid_rates' ranges);
+    trk_w, trk_s, tgeo, tacc, tbin: tracked walls (forces.track_walls; empty trk_w: none),
+    whose loads at each step's state are added to tacc and tbin with the step's dt.
     """
     h = prm[PRM_H]
     c0 = prm[PRM_C0]
@@ -161,6 +169,7 @@ def run_chunk(  # type: ignore[no-untyped-def]
     fluid_volumes(frho, fm, fvol)
     maxlen = max_list_length(ff_start)
     rmax = np.empty((nt, 4))
+    tsum = np.empty((tgeo.shape[0], 3))
     n = 0
     while n < max_steps:
         if state[ST_T] >= t_end:
@@ -246,6 +255,11 @@ def run_chunk(  # type: ignore[no-untyped-def]
             if dt < dt_min:
                 state[ST_DT] = dt
                 return n, RC_DT_MIN
+        if trk_w.shape[0] > 0:
+            track_walls(
+                trk_w, trk_s, tgeo, state[ST_T], dt, wx, wy, wvisx, wvisy, wrho, wp, wm, fx,
+                fy, fvx, fvy, frho, fm, wf_start, wf_nbr, prm, tsum, tacc, tbin,
+            )  # fmt: skip
         step = int(state[ST_STEP])
         d2 = _update(
             fx, fy, fvx, fvy, frho, fvx_m, fvy_m, frho_m, ax, ay, drho, dt, step % every == 0,

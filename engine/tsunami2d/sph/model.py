@@ -16,6 +16,12 @@ from tsunami2d.sph.kernel import wendland_w
 from tsunami2d.sph.setup import fill_polygon
 
 Motion = Callable[[float], np.ndarray]
+#: Passes of SphModel.put_back_from_discs over the discs at most.
+PUT_BACK_PASSES = 8
+#: The per-particle fluid state, in the cell order of the last list build.
+FLUID_ARRAYS = ("fx", "fy", "fvx", "fvy", "frho", "fvx_m", "fvy_m", "frho_m", "fm", "fluid_id")
+#: With exclusion on, the run fails once more than this fraction of the particles is out.
+MAX_EXCLUDED_FRACTION = 0.01
 
 
 class SphWatchdogError(RuntimeError):
@@ -71,8 +77,10 @@ class Energies(NamedTuple):
     rho0/rho - 1)), viscous (cumulative work removed by artificial viscosity), diffusion
     (cumulative energy removed by density diffusion), wall (cumulative energy given to the
     fluid by all walls), moving_walls (the part of `wall` that is mechanical work of moving
-    walls). balance = kinetic + potential + internal + viscous + diffusion - wall, constant
-    for the semi-discrete equations.
+    walls), put_back (minus the mechanical energy that fluid particles put back out of
+    solid discs gained, SphModel.put_back_from_discs), excluded (the energy of particles taken
+    out, SphModel.exclude_out_of_band). balance = kinetic + potential + internal + viscous +
+    diffusion + put_back + excluded - wall, constant for the semi-discrete equations.
     """
 
     kinetic: float
@@ -82,6 +90,8 @@ class Energies(NamedTuple):
     diffusion: float
     wall: float
     moving_walls: float
+    put_back: float = 0.0
+    excluded: float = 0.0
 
     @property
     def balance(self) -> float:
@@ -92,6 +102,8 @@ class Energies(NamedTuple):
             + self.internal
             + self.viscous
             + self.diffusion
+            + self.put_back
+            + self.excluded
             - self.wall
         )
 
@@ -185,6 +197,24 @@ class SphModel:
         self.mumax = np.zeros(nf)
         self.fvol = np.zeros(nf)  # m / rho (work array of the pair pass)
         self.n_rebuilds = 0
+        # tracked walls (track_quad): slots' quads, geometry, accumulators; their wall
+        # particles (trk_w, in the current order) and slots (trk_s), set at each rebuild
+        self.tq = np.zeros(0, np.int64)
+        self.tgeo = np.zeros((0, forces.TG_SIZE))
+        self.tacc = np.zeros((0, forces.TA_SIZE))
+        self.tbin = np.zeros((0, 1))
+        self.trk_w = np.zeros(0, np.int64)
+        self.trk_s = np.zeros(0, np.int64)
+        #: fluid particles found inside a solid disc and put back on its surface (put_back)
+        self.put_back = 0
+        self.put_back_impulse = np.zeros((self.nd, 3))  # what they gained, N s/m (see put_back)
+        self.put_back_energy = 0.0  # J/m, minus the mechanical energy they gained
+        #: exclusion (exclude_out_of_band): particles whose density leaves the watchdog's band
+        #: are taken out of the run instead of failing it (off by default)
+        self.exclude_out_of_band = False
+        self.n_initial = nf
+        self.excluded = 0
+        self.excluded_energy = 0.0  # J/m: kinetic + potential + compression of those taken out
         self._counts: np.ndarray | None = None  # neighbour_counts of the state _counts_at
         self._counts_at = (-1, -1)
         self.run_seconds = 0.0
@@ -276,7 +306,7 @@ class SphModel:
         self.kin[self.nq :] = np.asarray(kin, dtype=np.float64).reshape(self.nd, walls.KIN_SIZE)
         self._move_walls()
         if cells.max_displacement2(self.wx, self.wy, self.wx0, self.wy0) > (0.5 * self.skin) ** 2:
-            self.check()
+            self.check(rebuilding=True)
             self._rebuild()
 
     def _move_walls(self) -> None:
@@ -307,18 +337,7 @@ class SphModel:
         # (6.25 rl^2 for REACH = 2) instead of 9 rl^2 with cells of rl: fewer candidates
         ox, oy, inv, nx, ny = cells.grid(allx, ally, rl / self.REACH)
         order, start_f = cells.cell_order(self.fx, self.fy, ox, oy, inv, nx, ny)
-        for name in (
-            "fx",
-            "fy",
-            "fvx",
-            "fvy",
-            "frho",
-            "fvx_m",
-            "fvy_m",
-            "frho_m",
-            "fm",
-            "fluid_id",
-        ):
+        for name in FLUID_ARRAYS:
             setattr(self, name, getattr(self, name)[order])
         # walls too: the grid origin follows the particles, so a fixed wall's order in the
         # new grid may differ (the permutation is the identity when it does not)
@@ -355,6 +374,7 @@ class SphModel:
             self.wx, self.wy, self.fx, self.fy, start_f, ox, oy, inv, nx, ny, rl, False, self.REACH
         )
         self.disc_w = np.flatnonzero(self.wq >= self.nq)  # the discs' wall particles
+        self._track_lists()
         self.fx0 = self.fx.copy()
         self.fy0 = self.fy.copy()
         self.wx0 = self.wx.copy()
@@ -388,7 +408,8 @@ class SphModel:
                 self.ff_start, self.ff_nbr, self.fw_start, self.fw_nbr, self.wf_start,
                 self.wf_nbr, self.prm, self._ctl(t_end, chunk), self.state, self.books,
                 self.drho, self.ax, self.ay, self.book, self.mumax, self.fvol,
-                numba.get_num_threads(),
+                numba.get_num_threads(), self.trk_w, self.trk_s, self.tgeo, self.tacc,
+                self.tbin,
             )  # fmt: skip
             done += n
             self.particle_steps += n * self.n_fluid
@@ -404,7 +425,7 @@ class SphModel:
                 d2 = cells.max_displacement2(self.wx, self.wy, self.wx0, self.wy0)
                 rebuild = rebuild or d2 > (0.5 * self.skin) ** 2
             if rebuild or (check and (done >= max_steps or self.t >= t_end)):
-                self.check()
+                self.check(rebuilding=rebuild)
             if rebuild:
                 self._rebuild()
         self.run_seconds += time.perf_counter() - t0
@@ -426,10 +447,14 @@ class SphModel:
     def _fail(self, what: str) -> None:
         raise SphWatchdogError(f"SPH run failed at t = {self.t:.6g} s, step {self.n_steps}: {what}")
 
-    def check(self) -> None:
+    def check(self, rebuilding: bool = False) -> None:
         """Watchdog: raise SphWatchdogError on non-finite values, density outside
         [1 - rho_band, 1 + rho_band] rho0, a fluid particle inside a quad deeper than
-        penetration_tol dp, or a particle far outside every wall."""
+        penetration_tol dp, or a particle far outside every wall. Fluid particles inside a
+        solid disc are first put back on its surface (put_back_from_discs; the lists are
+        rebuilt after, here unless the caller is about to)."""
+        if self.nd and self.put_back_from_discs() and not rebuilding:
+            self._rebuild()
         p = self.params
         for name in ("fx", "fy", "fvx", "fvy", "frho"):
             arr = getattr(self, name)
@@ -439,6 +464,18 @@ class SphModel:
                 self._fail(f"non-finite {name[1:]} at fluid particle {self.fluid_id[i]}")
         r = self.frho / p.rho0
         out = (r < 1.0 - p.rho_band) | (r > 1.0 + p.rho_band)
+        if out.any() and self.exclude_out_of_band:
+            self._exclude(out)
+            if self.excluded > MAX_EXCLUDED_FRACTION * self.n_initial:
+                self._fail(
+                    f"{self.excluded} particles ({100 * self.excluded / self.n_initial:.2g} %, "
+                    f"limit {100 * MAX_EXCLUDED_FRACTION:g} %) taken out for a density outside "
+                    f"[{1 - p.rho_band:g}, {1 + p.rho_band:g}] rho0"
+                )
+            if not rebuilding:
+                self._rebuild()
+            r = self.frho / p.rho0
+            out = np.zeros(r.shape, bool)
         if out.any():
             i = int(np.argmax(np.abs(r - 1.0)))
             self._fail(
@@ -448,11 +485,139 @@ class SphModel:
             )
         depth, i, q = self.max_penetration()
         if depth > p.penetration_tol * p.dp:
+            where, fix = (f"quad {q}", "thicken the quad") if q < self.nq else (
+                f"solid disc {q - self.nq}", "refine the spacing: the disc is "
+                f"{2 * self.discs[q - self.nq, 2] / p.dp:.3g} dp across")  # fmt: skip
             self._fail(
                 f"fluid particle {self.fluid_id[i]} at ({self.fx[i]:.4g}, {self.fy[i]:.4g}) m "
-                f"is {depth / p.dp:.2f} dp inside quad {q} (wall penetration; lower dt/cfl, "
-                "raise c0, or thicken the quad)"
+                f"is {depth / p.dp:.2f} dp inside {where} (wall penetration; lower dt/cfl, "
+                f"raise c0, or {fix})"
             )
+
+    def _exclude(self, mask: np.ndarray) -> None:
+        """Take the fluid particles of mask out of the run (DualSPHysics' RhopOut: a particle
+        whose density left the band is excluded), booking their kinetic, potential and
+        compression energy in excluded_energy. The caller rebuilds the lists."""
+        p = self.params
+        m = self.fm[mask]
+        r = self.frho[mask] / p.rho0
+        g = p.gravity
+        e = 0.5 * m * (self.fvx[mask] ** 2 + self.fvy[mask] ** 2)
+        e -= m * (g[0] * self.fx[mask] + g[1] * self.fy[mask])
+        e += m * p.c0**2 * (np.log(r) + 1.0 / r - 1.0)
+        self.excluded_energy += float(e.sum())
+        self.excluded += int(mask.sum())
+        keep = ~mask
+        for name in FLUID_ARRAYS:
+            setattr(self, name, getattr(self, name)[keep])
+        n = self.n_fluid
+        self.drho, self.ax, self.ay = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.book = np.zeros((n, 4))
+        self.mumax, self.fvol = np.zeros(n), np.zeros(n)
+        self.fx0, self.fy0 = self.fx.copy(), self.fy.copy()
+
+    def put_back_from_discs(self) -> int:
+        """Put every fluid particle found inside a solid disc (closer to its centre than its
+        radius) back on the disc's surface, dp/2 outside the rim along the radius, moving with
+        the surface (v_c + omega x r); and, as discs press water into the elements, every one
+        inside a quad dp/2 outside its nearest edge, moving with the quad. Returns the number
+        of moves (one put out of a disc into a touching one moves again, up to
+        PUT_BACK_PASSES passes). Only a model with solid discs calls it (check): without
+        them a particle in a quad is the watchdog's failure.
+
+        Water caught between a disc and an element or another disc (a gap under a spacing)
+        has no particle-sized way out and is squeezed through the ring of wall particles;
+        where real water would have escaped sideways, this puts it outside. The momentum the
+        particles gain from a disc is added to put_back_impulse (per disc: x, y, and the
+        moment about its centre, N s/m) for the coupling to take from the disc, so water and
+        discs conserve momentum; the mechanical energy they gain is subtracted from
+        put_back_energy (J/m), which the energy balance counts. Lists must be rebuilt after
+        (a particle moves up to a radius)."""
+        moved = 0
+        # A particle put out of one disc may land in a touching one: passes until none is
+        # inside (alternating projections walk it out of a cusp between two discs)
+        for _ in range(PUT_BACK_PASSES):
+            n = self._put_back_pass()
+            moved += n
+            if n == 0:
+                break
+        self.put_back += moved
+        return moved
+
+    def _in_discs(self) -> tuple[np.ndarray, np.ndarray]:
+        """walls.deepest_disc of the fluid particles: (disc or -1, depth [m])."""
+        k = self.kin[self.nq :]
+        out: tuple[np.ndarray, np.ndarray] = walls.deepest_disc(
+            self.fx, self.fy, k[:, 0].copy(), k[:, 1].copy(), self.discs[:, 2].copy()
+        )
+        return out
+
+    def _put_back_pass(self) -> int:
+        return self._put_back_from_quads() + self._put_back_from_disc_walls()
+
+    def _put_back_from_quads(self) -> int:
+        """Particles inside a quad (pressed into it by a solid disc) go dp/2 outside the
+        nearest edge, moving with the quad; what they gain is booked like the discs' but
+        the impulse goes to the element (prescribed: it does not take it)."""
+        p = self.params
+        g = np.asarray(p.gravity, dtype=np.float64)
+        corners = walls.moved_corners(self.quads, self.kin[: self.nq])
+        which, depth, nx, ny = walls.deepest_quad(self.fx, self.fy, corners)
+        inside = np.flatnonzero(depth > 0.0)
+        if inside.size == 0:
+            return 0
+        q = which[inside]
+        shift = depth[inside] + 0.5 * p.dp
+        x = self.fx[inside] + shift * nx[inside]
+        y = self.fy[inside] + shift * ny[inside]
+        k = self.kin[q]
+        vx = k[:, 3] - k[:, 5] * (y - k[:, 1])
+        vy = k[:, 4] + k[:, 5] * (x - k[:, 0])
+        self._move_caught(inside, x, y, vx, vy, g)
+        return int(inside.size)
+
+    def _move_caught(self, idx: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray,
+                     vy: np.ndarray, g: np.ndarray) -> None:  # fmt: skip
+        """Move fluid particles idx to (x, y) at velocity (vx, vy), booking the mechanical
+        energy they gain in put_back_energy."""
+        m = self.fm[idx]
+        de = 0.5 * m * (vx**2 + vy**2 - self.fvx[idx] ** 2 - self.fvy[idx] ** 2)
+        de -= m * (g[0] * (x - self.fx[idx]) + g[1] * (y - self.fy[idx]))
+        self.put_back_energy -= float(de.sum())
+        self.fx[idx] = x
+        self.fy[idx] = y
+        for a, b in ((self.fvx, vx), (self.fvy, vy), (self.fvx_m, vx), (self.fvy_m, vy)):
+            a[idx] = b
+
+    def _put_back_from_disc_walls(self) -> int:
+        p = self.params
+        g = np.asarray(p.gravity, dtype=np.float64)
+        k = self.kin[self.nq :]
+        which, depth = self._in_discs()
+        caught = depth > 0.0
+        if not caught.any():
+            return 0
+        moved = 0
+        for d in np.unique(which[caught]):
+            cx, cy, rad = k[d, 0], k[d, 1], self.discs[d, 2]
+            inside = np.flatnonzero(caught & (which == d))
+            dx = self.fx[inside] - cx
+            dy = self.fy[inside] - cy
+            dist = np.hypot(dx, dy)
+            r_in = np.maximum(dist, 1e-12 * rad)
+            nx = np.where(dist > 1e-12 * rad, dx / r_in, 0.0)  # at the centre: straight up
+            ny = np.where(dist > 1e-12 * rad, dy / r_in, 1.0)
+            rx = (rad + 0.5 * p.dp) * nx
+            ry = (rad + 0.5 * p.dp) * ny
+            vx = k[d, 3] - k[d, 5] * ry
+            vy = k[d, 4] + k[d, 5] * rx
+            m = self.fm[inside]
+            dpx = m * (vx - self.fvx[inside])
+            dpy = m * (vy - self.fvy[inside])
+            self.put_back_impulse[d] += (dpx.sum(), dpy.sum(), float(np.sum(rx * dpy - ry * dpx)))
+            self._move_caught(inside, cx + rx, cy + ry, vx, vy, g)
+            moved += int(inside.size)
+        return moved
 
     def max_penetration(self) -> tuple[float, int, int]:
         """Deepest fluid particle inside a quad or disc: (depth [m], particle index, body:
@@ -460,12 +625,10 @@ class SphModel:
         corners = walls.moved_corners(self.quads, self.kin[: self.nq])
         d, i, q = walls.max_penetration(self.fx, self.fy, corners)
         if self.nd:
-            k = self.kin[self.nq :]
-            dd, di, db = walls.max_disc_penetration(
-                self.fx, self.fy, k[:, 0].copy(), k[:, 1].copy(), self.discs[:, 2].copy()
-            )
-            if dd > d:
-                d, i, q = dd, di, self.nq + db
+            which, depth = self._in_discs()
+            j = int(np.argmax(depth))
+            if depth[j] > d:
+                d, i, q = depth[j], j, self.nq + int(which[j])
         return float(d), int(i), int(q)
 
     # ---------------------------------------------------------------- diagnostics
@@ -480,7 +643,8 @@ class SphModel:
         b = self.books
         return Energies(
             ke, pe, ei, float(b[integrate.BK_VISC]), float(b[integrate.BK_DIFF]),
-            float(b[integrate.BK_WALL]), float(b[integrate.BK_MECH]),
+            float(b[integrate.BK_WALL]), float(b[integrate.BK_MECH]), self.put_back_energy,
+            self.excluded_energy,
         )  # fmt: skip
 
     def rates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -537,11 +701,50 @@ class SphModel:
         )
         return out
 
-    def disc_loads(self) -> np.ndarray:
-        """Force of the water on each rigid disc at the current state, (nd, 3): Fx, Fy [N/m]
-        and the torque about the disc's centre [N m/m]; only the discs' wall particles are
-        extrapolated and summed (as quad_loads, the same pair forces as the fluid's)."""
-        sel = self.disc_w
+    def track_quad(self, q: int, point: tuple[float, float], normal: tuple[float, float],
+                   ymin: float, ymax: float, bins: int) -> int:  # fmt: skip
+        """Have every step add quad q's load to a slot (returns it; read with tracked_loads):
+        the dt-weighted sums of Fx, Fy [N/m] and the moment about ``point`` [m] [N m/m], the
+        push -F . ``normal`` per height bin of [ymin, ymax] [m], and the interval's step
+        peaks (forces.TA_*), from the state each step starts from."""
+        slot = self.tq.shape[0]
+        self.tq = np.append(self.tq, q)
+        g = np.zeros(forces.TG_SIZE)
+        g[forces.TG_PX], g[forces.TG_PY] = point
+        g[forces.TG_NX], g[forces.TG_NY] = normal
+        g[forces.TG_YMIN] = ymin
+        g[forces.TG_DBIN] = (ymax - ymin) / bins
+        g[forces.TG_NBINS] = bins
+        self.tgeo = np.vstack([self.tgeo, g])
+        self.tacc = np.vstack([self.tacc, np.zeros(forces.TA_SIZE)])
+        nb = max(self.tbin.shape[1], bins)
+        tbin = np.zeros((slot + 1, nb))
+        tbin[:slot, : self.tbin.shape[1]] = self.tbin
+        self.tbin = tbin
+        self.clear_tracked(slot)
+        self._track_lists()
+        return slot
+
+    def clear_tracked(self, slot: int) -> None:
+        """Start a new interval of a tracked slot: sums, peaks and bins to zero."""
+        self.tacc[slot] = 0.0
+        self.tacc[slot, forces.TA_FN_MAX] = -np.inf
+        self.tacc[slot, forces.TA_FIRST] = np.nan
+        self.tbin[slot] = 0.0
+
+    def _track_lists(self) -> None:
+        """The tracked quads' wall particles in the current (re-sorted) order, and slots."""
+        if self.tq.shape[0] == 0:
+            return
+        slot_of = np.full(self.nq + self.nd, -1, np.int64)
+        slot_of[self.tq] = np.arange(self.tq.shape[0])
+        s = slot_of[self.wq]
+        self.trk_w = np.flatnonzero(s >= 0)
+        self.trk_s = s[self.trk_w]
+
+    def some_wall_forces(self, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Force of the water [N/m] on the wall particles sel (indices of the current, cell-
+        sorted wall arrays: they change at each rebuild), at the current state: (fx, fy)."""
         fwx = np.zeros(sel.shape[0])
         fwy = np.zeros(sel.shape[0])
         forces.some_wall_forces(
@@ -549,6 +752,14 @@ class SphModel:
             self.wm, self.fx, self.fy, self.fvx, self.fvy, self.frho, self.fm, self.wf_start,
             self.wf_nbr, self.prm, self.wp, self.wrho, self.wvisx, self.wvisy, fwx, fwy,
         )  # fmt: skip
+        return fwx, fwy
+
+    def disc_loads(self) -> np.ndarray:
+        """Force of the water on each rigid disc at the current state, (nd, 3): Fx, Fy [N/m]
+        and the torque about the disc's centre [N m/m]; only the discs' wall particles are
+        extrapolated and summed (as quad_loads, the same pair forces as the fluid's)."""
+        sel = self.disc_w
+        fwx, fwy = self.some_wall_forces(sel)
         k = self.kin[self.nq :]
         out: np.ndarray = walls.quad_loads(
             fwx, fwy, self.wx[sel], self.wy[sel], self.wq[sel] - self.nq, self.nd,
@@ -595,12 +806,19 @@ class SphModel:
         return self._counts
 
     def initial_order(self) -> np.ndarray:
-        """Indices that put the (cell-sorted) fluid arrays back in the order given."""
+        """Indices that put the (cell-sorted) fluid arrays back in the order given (before
+        any particle is taken out: by_initial_id after)."""
         inv = np.empty_like(self.fluid_id)
         inv[self.fluid_id] = np.arange(self.n_fluid)
         return inv
 
+    def by_initial_id(self, a: np.ndarray) -> np.ndarray:
+        """A per-particle array in the order the particles were given, NaN for those taken
+        out (exclude_out_of_band); the first axis n_initial."""
+        out = np.full((self.n_initial, *a.shape[1:]), np.nan)
+        out[self.fluid_id] = a
+        return out
+
     def positions_in_initial_order(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fluid (x, y) [m] in the order the particles were given."""
-        inv = self.initial_order()
-        return self.fx[inv], self.fy[inv]
+        """Fluid (x, y) [m] in the order the particles were given (NaN: taken out)."""
+        return self.by_initial_id(self.fx), self.by_initial_id(self.fy)

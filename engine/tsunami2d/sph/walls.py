@@ -164,20 +164,81 @@ def disc_kinematics(discs: np.ndarray) -> np.ndarray:
 
 
 @jit()
-def max_disc_penetration(fx, fy, cx, cy, rad):  # type: ignore[no-untyped-def]
-    """Deepest fluid particle inside any disc: (depth R - distance [m], particle, disc);
-    depth <= 0: none (-inf without discs)."""
-    best = -np.inf
-    bi = -1
-    bd = -1
-    for i in range(fx.shape[0]):
-        for d in range(cx.shape[0]):
-            dep = rad[d] - math.hypot(fx[i] - cx[d], fy[i] - cy[d])
-            if dep > best:
-                best = dep
-                bi = i
-                bd = d
-    return best, bi, bd
+def deepest_disc(fx, fy, cx, cy, rad):  # type: ignore[no-untyped-def]
+    """For each fluid particle the disc it is deepest inside, (disc index or -1, depth
+    R - distance [m], <= 0 outside every disc). The discs are binned in square cells of the
+    largest diameter, so each particle looks at the discs of 3 x 3 cells (O(n), not
+    O(n x discs))."""
+    n = fx.shape[0]
+    nd = cx.shape[0]
+    which = np.full(n, -1, np.int64)
+    depth = np.full(n, -np.inf)
+    if nd == 0:
+        return which, depth
+    size = 2.0 * rad.max()
+    x0 = cx.min() - size
+    y0 = cy.min() - size
+    nx = int((cx.max() - x0) / size) + 2
+    ny = int((cy.max() - y0) / size) + 2
+    cell = np.empty(nd, np.int64)
+    count = np.zeros(nx * ny + 1, np.int64)
+    for d in range(nd):
+        cell[d] = int((cx[d] - x0) / size) * ny + int((cy[d] - y0) / size)
+        count[cell[d] + 1] += 1
+    for c in range(nx * ny):
+        count[c + 1] += count[c]
+    order = np.empty(nd, np.int64)
+    fill = count[:-1].copy()
+    for d in range(nd):
+        order[fill[cell[d]]] = d
+        fill[cell[d]] += 1
+    for i in range(n):
+        ix = int(math.floor((fx[i] - x0) / size))
+        iy = int(math.floor((fy[i] - y0) / size))
+        for a in range(max(ix - 1, 0), min(ix + 2, nx)):
+            for b in range(max(iy - 1, 0), min(iy + 2, ny)):
+                c = a * ny + b
+                for k in range(count[c], count[c + 1]):
+                    d = order[k]
+                    dep = rad[d] - math.hypot(fx[i] - cx[d], fy[i] - cy[d])
+                    if dep > depth[i]:
+                        depth[i] = dep
+                        which[i] = d
+    return which, depth
+
+
+@jit()
+def deepest_quad(fx, fy, corners):  # type: ignore[no-untyped-def]
+    """For each fluid particle the quad it is deepest inside (index or -1), that depth [m]
+    (the distance to the nearest edge, <= 0 outside every quad) and the outward unit normal
+    of that edge (nx, ny)."""
+    n = fx.shape[0]
+    which = np.full(n, -1, np.int64)
+    depth = np.full(n, -np.inf)
+    nx = np.zeros(n)
+    ny = np.zeros(n)
+    for i in range(n):
+        for q in range(corners.shape[0]):
+            d = np.inf
+            ex_best = 0.0
+            ey_best = 0.0
+            for k in range(4):
+                ax = corners[q, k, 0]
+                ay = corners[q, k, 1]
+                ex = corners[q, (k + 1) % 4, 0] - ax
+                ey = corners[q, (k + 1) % 4, 1] - ay
+                le = math.sqrt(ex * ex + ey * ey)
+                dk = ((fx[i] - ax) * (-ey) + (fy[i] - ay) * ex) / le
+                if dk < d:
+                    d = dk
+                    ex_best = ex / le
+                    ey_best = ey / le
+            if d > depth[i]:
+                depth[i] = d
+                which[i] = q
+                nx[i] = ey_best  # outward: the edges run counter-clockwise
+                ny[i] = -ex_best
+    return which, depth, nx, ny
 
 
 def fixed_kinematics(quads: np.ndarray) -> np.ndarray:
