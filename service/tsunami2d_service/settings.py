@@ -15,6 +15,10 @@ from typing import Annotated, Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+GIB = 1024**3
+HOUR = 3600.0
+DAY = 24 * HOUR
+
 
 def cpu_count() -> int:
     """Cores this process may use (the affinity mask where the OS has one)."""
@@ -94,6 +98,39 @@ class Settings(BaseSettings):
     )
     max_sweep_points: int = Field(
         500, ge=1, description="Most points (child jobs) one sweep may have."
+    )
+    max_result_bytes: int = Field(
+        4 * GIB,
+        ge=1,
+        description="Largest result a job may write (HDF5 file and its JSON summaries, as "
+        "estimated at admission), bytes.",
+    )
+    max_estimated_run_time: float = Field(
+        6 * HOUR,
+        gt=0,
+        description="Longest run admitted, by the engine's estimate of its wall time (turn-on "
+        "at its max_time), seconds.",
+    )
+    wall_time_limit: float = Field(
+        12 * HOUR,
+        gt=0,
+        description="Wall time after which a running attempt is stopped and failed (its "
+        "partial result kept), seconds.",
+    )
+    retention_max_age: float = Field(
+        30 * DAY,
+        ge=0,
+        description="Finished jobs (and sweeps with their points) are deleted, rows and "
+        "files, this many seconds after they finished; 0 keeps them.",
+    )
+    retention_max_bytes: int = Field(
+        50 * GIB,
+        ge=0,
+        description="Disk quota of the result files (data_dir/jobs, bytes): beyond it the "
+        "oldest finished jobs are deleted first; 0: no quota.",
+    )
+    retention_interval: float = Field(
+        600.0, gt=0, description="Seconds between the scheduler's retention passes."
     )
 
     @field_validator("executor")

@@ -265,8 +265,9 @@ def _reuse(services: Services, scene_hash: str, common: dict[str, Any]) -> Job |
         return None
     target = scheduler.job_dir(common["job_id"])
     try:
-        link_results(source, target)
-    except OSError:
+        with scheduler.leases.holding(previous.id):  # retention leaves the source meanwhile
+            link_results(source, target)
+    except (OSError, Problem):  # Problem: the source is being deleted right now
         remove_results(target)
         return None
     try:

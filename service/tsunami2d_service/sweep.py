@@ -13,6 +13,12 @@ is an index or the ``name`` of the item (``bodies.rock.fill.radius``,
 ``elements.cliff.corners``). A path that names nothing in the scene is a 422 at
 ``["inputs", "grid", <path>]``.
 
+Storage: the sweep's row holds the base scene (canonical JSON) once; each point's row holds
+only its overrides, ``[keys, value]`` pairs as the point's canonical scene spells them
+(:func:`job_scene` rebuilds the point's canonical JSON from them). Admission validates a point
+with the base's validated parts reused (pydantic takes a model instance as it is), so its cost
+grows with what the point changes, plus the engine's estimate of the point.
+
 The sweep's row is never run; the scheduler settles it (:func:`settle`): while points are
 unfinished its progress is the mean of theirs; once all have finished it writes
 ``sweep.json`` (a table of every point: parameters, status, maximum run-up and inundation per
@@ -28,10 +34,14 @@ import itertools
 import json
 import math
 import uuid
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel
+
+from .cost import size_text
 from .jobs.store import UNFINISHED, IdempotencyConflict, Job, JobStore, QueueFull
 from .outputs import (
     MANIFEST,
@@ -42,7 +52,7 @@ from .outputs import (
     write_json_atomic,
 )
 from .problems import INVALID_REQUEST, SCENE_OVER_LIMIT, Problem, too_many_jobs
-from .scenes import Admitted, admit, canonical_json, invalid_scene
+from .scenes import Admitted, canonical_json, invalid_scene, limited_estimate, scene_hash
 
 SWEEP_PROCESS_ID = "tsunami2d-sweep"
 SWEEP_FILE = "sweep.json"
@@ -203,6 +213,207 @@ def parse_grid(grid: Any, base: dict[str, Any]) -> Grid:
     return Grid(paths, values)
 
 
+# -- points: the base scene once, each point as its overrides -------------------------------------
+
+
+def _dumps(value: Any) -> str:
+    """JSON as :func:`.scenes.canonical_json` writes it (keys sorted, no whitespace)."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def resolve_keys(scene: Any, path: str) -> list[Any]:
+    """The container keys (dict keys, list indices) that ``path`` (which must exist, see
+    :func:`resolve`) names in ``scene``."""
+    node, keys = scene, []
+    for segment in path.split("."):
+        _, key, node = _step_into(node, segment)
+        keys.append(key)
+    return keys
+
+
+def _with(node: Any, keys: Sequence[Any], value: Any) -> Any:
+    """``node`` with the item at ``keys`` set to ``value``: only the containers on the way
+    are copied, everything else is shared with ``node``."""
+    if not keys:
+        return value
+    copy: Any = list(node) if isinstance(node, list) else dict(node)
+    copy[keys[0]] = _with(node[keys[0]], keys[1:], value)
+    return copy
+
+
+def apply_overrides(base: Any, overrides: Iterable[Sequence[Any]]) -> Any:
+    """The base scene (a canonical dict, left unchanged) with each ``(keys, value)`` set."""
+    out = base
+    for keys, value in overrides:
+        out = _with(out, list(keys), value)
+    return out
+
+
+def _trie(key_lists: Iterable[Sequence[Any]]) -> dict[Any, Any]:
+    """The overridden keys as a tree; None marks an item replaced whole."""
+    root: dict[Any, Any] = {}
+    for keys in key_lists:
+        node: dict[Any, Any] | None = root
+        for k in keys[:-1]:
+            assert node is not None
+            child = node.setdefault(k, {})
+            if child is None:  # an outer item is replaced whole already
+                break
+            node = child
+        else:
+            assert node is not None
+            node[keys[-1]] = None
+    return root
+
+
+_FIELDS: dict[type, dict[str, str]] = {}
+
+
+def _fields(cls: type[BaseModel]) -> dict[str, str]:
+    """A model's canonical (alias) keys -> its attribute names."""
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = {
+            (f.serialization_alias or f.alias or name): name for name, f in cls.model_fields.items()
+        }
+        _FIELDS[cls] = names
+    return names
+
+
+def _reuse_validated(raw: Any, model: Any, touched: dict[Any, Any] | None) -> Any:
+    """``raw`` (part of a point's canonical dict) with every part that no override touches
+    replaced by the base's validated object, so that pydantic validates only what the point
+    changed (it takes a model instance as it is); ``touched``: the overridden keys below here
+    (None: this part is replaced whole and validated afresh)."""
+    if touched is None:
+        return raw
+    if isinstance(model, BaseModel) and isinstance(raw, dict):
+        names = _fields(type(model))
+        return {
+            k: _reuse_validated(v, getattr(model, names[k]), touched[k])
+            if k in touched
+            else getattr(model, names[k])
+            for k, v in raw.items()
+        }
+    if isinstance(model, dict) and isinstance(raw, dict):
+        return {
+            k: _reuse_validated(v, model[k], touched[k]) if k in touched else model[k]
+            for k, v in raw.items()
+        }
+    if isinstance(model, (list, tuple)) and isinstance(raw, list) and len(model) == len(raw):
+        return [
+            _reuse_validated(v, model[i], touched[i]) if i in touched else model[i]
+            for i, v in enumerate(raw)
+        ]
+    return raw
+
+
+def _same(new: Any, old: Any) -> bool:
+    """Whether validation kept ``old`` (the base's validated part) as it was in ``new``."""
+    if isinstance(old, BaseModel):
+        return new is old
+    if isinstance(old, (list, tuple)):
+        return (
+            isinstance(new, (list, tuple))
+            and len(new) == len(old)
+            and all(_same(a, b) for a, b in zip(new, old, strict=True))
+        )
+    if isinstance(old, dict):
+        return (
+            isinstance(new, dict)
+            and new.keys() == old.keys()
+            and all(_same(new[k], old[k]) for k in old)
+        )
+    return bool(new == old)
+
+
+def _get(node: Any, keys: Sequence[Any]) -> Any:
+    for k in keys:
+        node = node[k]
+    return node
+
+
+@dataclass(frozen=True)
+class BaseScene:
+    """A sweep's base scene: canonical JSON and dict, the same validated (its parts are the
+    points' unchanged parts) and each top-level field's canonical JSON."""
+
+    canonical: str
+    data: dict[str, Any]
+    scene: Any
+    texts: dict[str, str]
+
+    @classmethod
+    def of(cls, scene: Any) -> BaseScene:
+        from tsunami2d.scene import parse_scene
+
+        canonical = canonical_json(scene)
+        data = json.loads(canonical)
+        # Validated again from the canonical dict, as each point is built from it: the same
+        # fields set, so the points' reused parts are exactly what a point parsed whole has.
+        validated = parse_scene(data, allow_files=False)
+        return cls(canonical, data, validated, {k: _dumps(v) for k, v in data.items()})
+
+
+def admit_point(
+    base: BaseScene, overrides: list[tuple[list[Any], Any]], settings: Any
+) -> tuple[Admitted, list[tuple[list[Any], Any]] | None]:
+    """Admit one point: the base with ``overrides`` (``(keys, value)`` pairs) applied,
+    validated and checked against the limits like a single job. Returns its admission and
+    its overrides as its canonical scene spells them, or None when those do not rebuild the
+    canonical scene exactly (the point's row then keeps the whole scene). Raises
+    :class:`Problem` (422) like :func:`.scenes.admit`."""
+    from pydantic import ValidationError
+
+    import tsunami2d
+    from tsunami2d.scene import parse_scene
+
+    data = apply_overrides(base.data, overrides)
+    trie = _trie(keys for keys, _ in overrides)
+    try:
+        scene = parse_scene(_reuse_validated(data, base.scene, trie), allow_files=False)
+    except ValidationError as exc:
+        raise invalid_scene(exc) from None
+    names = _fields(type(scene))
+    touched = sorted(trie)
+    dumped = scene.model_dump(mode="json", by_alias=True, include={names[k] for k in touched})
+    kept = all(
+        _same(getattr(scene, names[k]), getattr(base.scene, names[k]))
+        for k in base.texts
+        if k not in trie
+    )
+    if kept:  # the canonical JSON from the base's text of each field the point did not touch
+        texts = {**base.texts, **{k: _dumps(dumped[k]) for k in touched}}
+        canonical = "{" + ",".join(f"{json.dumps(k)}:{texts[k]}" for k in sorted(texts)) + "}"
+    else:  # pragma: no cover - a validator rewrote an untouched part: dump it all
+        canonical = canonical_json(scene)
+    est = limited_estimate(scene, settings)
+    version = tsunami2d.__version__
+    admitted = Admitted(canonical, scene_hash(canonical, version), version, est)
+    spelled = [(list(keys), _get(dumped, keys)) for keys, _ in overrides]
+    rebuilt = apply_overrides(base.data, spelled)
+    exact = kept and all(rebuilt[k] == dumped[k] for k in touched)
+    return admitted, spelled if exact else None
+
+
+def job_scene(store: JobStore, job: Job, bases: dict[str, Any] | None = None) -> str | None:
+    """The canonical scene JSON of ``job``: its own, or for a sweep point stored as its
+    overrides, the sweep's base with them applied (None if the sweep's row is gone).
+    ``bases``: a cache of sweep id -> base dict, kept by the caller."""
+    if job.overrides is None:
+        return job.scene
+    base = None if bases is None or job.parent is None else bases.get(job.parent)
+    if base is None:
+        parent = store.get(job.parent) if job.parent is not None else None
+        if parent is None:
+            return None
+        base = json.loads(parent.scene)
+        if bases is not None:
+            bases.clear()  # points are claimed sweep by sweep: one base is enough
+            bases[parent.id] = base
+    return _dumps(apply_overrides(base, job.overrides))
+
+
 # -- submission ------------------------------------------------------------------------------------
 
 
@@ -261,12 +472,10 @@ def submit_sweep(
     if not isinstance(scene_data, dict):
         raise _invalid([_error(["inputs", "scene"], "the scene must be an object", "dict_type")])
     try:
-        base_scene = parse_scene(scene_data, allow_files=False)
+        base = BaseScene.of(parse_scene(scene_data, allow_files=False))
     except ValidationError as exc:
         raise invalid_scene(exc) from None
-    base_canonical = canonical_json(base_scene)
-    base = json.loads(base_canonical)
-    grid = parse_grid(grid_data, base)
+    grid = parse_grid(grid_data, base.data)
     if grid.size > settings.max_sweep_points:
         raise Problem(
             422,
@@ -280,27 +489,30 @@ def submit_sweep(
                 "maximum": settings.max_sweep_points,
             },
         )
+    # Each path is resolved on the base once: a point that renames an item (bodies.rock.name)
+    # still finds the items its other paths name.
+    keys = {path: resolve_keys(base.data, path) for path in grid.paths}
     sweep_id = str(uuid.uuid4())
-    admitted: dict[str, Admitted] = {}
+    admitted: dict[str, tuple[Admitted, Any]] = {}
     children: list[dict[str, Any]] = []
     linked: list[Path] = []
     try:
         for index, params in enumerate(grid.points()):
-            point_scene = json.loads(base_canonical)
-            for path, value in params.items():
-                assign(point_scene, path, value)
-            key = json.dumps(point_scene, sort_keys=True)
             try:
-                adm = admitted.get(key) or admit(point_scene, settings)
+                adm, spelled = admit_point(
+                    base, [(keys[p], v) for p, v in params.items()], settings
+                )
             except Problem as exc:
                 raise _point_problem(exc, params, index) from None
-            admitted[key] = adm
+            adm, spelled = admitted.setdefault(adm.scene_hash, (adm, spelled))
             child_id = str(uuid.uuid4())
             row: dict[str, Any] = {
                 "job_id": child_id,
                 "owner": owner,
                 "process_id": "tsunami2d",
-                "scene": adm.canonical,
+                # The base is in the sweep's row: a point keeps only what it changes.
+                "scene": adm.canonical if spelled is None else "",
+                "overrides": spelled,
                 "scene_hash": adm.scene_hash,
                 "engine_version": adm.engine_version,
                 "estimate": adm.estimate,
@@ -314,8 +526,9 @@ def submit_sweep(
                 source_id, outputs = reused
                 target = scheduler.job_dir(child_id)
                 try:
-                    link_results(scheduler.job_dir(source_id), target)
-                except OSError:
+                    with scheduler.leases.holding(source_id):  # not deleted while linked
+                        link_results(scheduler.job_dir(source_id), target)
+                except (OSError, Problem):
                     remove_results(target)
                 else:
                     linked.append(target)
@@ -335,15 +548,18 @@ def submit_sweep(
             "discs_max": max(e["discs"] for e in estimates),
             "steps_max_total": sum(e["steps_max"] for e in estimates),
             "particle_steps_max_total": sum(e["particle_steps_max"] for e in estimates),
+            "result_bytes_total": sum(e["result_bytes"] for e in estimates),
+            "wall_time_max_total": sum(e["wall_time_max"] for e in estimates),
         }
+        _check_quota(estimate["result_bytes_total"], settings)
         sweep_hash = hashlib.sha256(
-            json.dumps({"scene": base_canonical, "grid": grid_data}, sort_keys=True).encode()
+            json.dumps({"scene": base.canonical, "grid": grid_data}, sort_keys=True).encode()
         ).hexdigest()
         job = store.insert(
             job_id=sweep_id,
             owner=owner,
             process_id=SWEEP_PROCESS_ID,
-            scene=base_canonical,
+            scene=base.canonical,
             scene_hash=sweep_hash,
             engine_version=tsunami2d.__version__,
             idempotency_key=idempotency_key,
@@ -368,6 +584,28 @@ def submit_sweep(
         raise
     scheduler.wake()
     return job
+
+
+def _check_quota(total: int, settings: Any) -> None:
+    """422 when the sweep's results could never be kept within the disk quota."""
+    quota = settings.retention_max_bytes
+    if quota and total > quota:
+        raise Problem(
+            422,
+            "Sweep over the limits of this service",
+            f"the sweep's results would take about {size_text(total)} together; this service "
+            f"keeps at most {size_text(quota)} of results (TSUNAMI2D_RETENTION_MAX_BYTES); "
+            "sweep fewer points, or record less per point (outputs)",
+            type=SCENE_OVER_LIMIT,
+            limit={"name": "retention_max_bytes", "value": total, "maximum": quota},
+            errors=[
+                {
+                    "loc": ["inputs", "grid"],
+                    "msg": "results over the disk quota",
+                    "type": "value_error",
+                }
+            ],  # fmt: skip
+        )
 
 
 def _reuse(store: JobStore, scheduler: Any, adm: Admitted) -> tuple[str, list[str]] | None:

@@ -20,7 +20,11 @@ A single background thread (started and stopped by the app's lifespan):
   ``requeue = True``), so that it is resubmitted;
 * settles sweeps (rows of the process ``tsunami2d-sweep``, never run themselves): their
   progress is the mean of their points'; once every point has finished, the sweep's summary
-  table and plot are written (:mod:`tsunami2d_service.sweep`) and the sweep is finished.
+  table and plot are written (:mod:`tsunami2d_service.sweep`) and the sweep is finished;
+* backs up the worker's own wall-time limit: a run still going ``cancel_grace`` seconds past
+  ``wall_time_limit`` (counted from its submission) is failed with that diagnosis and its
+  worker killed, if the executor can;
+* every ``retention_interval`` seconds deletes old finished jobs (:mod:`..retention`).
 """
 
 from __future__ import annotations
@@ -35,10 +39,11 @@ from pathlib import Path
 from typing import Any
 
 from ..outputs import complete_outputs, remove_results
+from ..retention import Leases, Report, apply_retention
 from ..settings import Settings
 from .executor import WorkerDied
 from .store import RUN_PROCESS, Job, JobStore
-from .worker import Outcome, Task, run_task
+from .worker import WALL_TIME_FIX, Outcome, Task, run_task
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +56,7 @@ class _Run:
     attempt: int
     future: Future[Any]
     dismissed_seen: float | None = None
+    submitted: float = 0.0  # time.monotonic() when handed to the executor
 
 
 class Scheduler:
@@ -67,6 +73,10 @@ class Scheduler:
         self._thread: threading.Thread | None = None
         self.started_at = time.time()
         self.recovered: dict[str, int] = {}
+        self.leases = Leases()  # results being read: retention leaves them
+        self.retention: Report | None = None  # the last retention pass
+        self._last_retention = -float("inf")
+        self._bases: dict[str, Any] = {}  # sweep id -> base scene dict (job_scene's cache)
 
     # -- life cycle ---------------------------------------------------------------------------
     def start(self) -> None:
@@ -157,8 +167,9 @@ class Scheduler:
             self._wake.clear()
 
     def _tick(self) -> None:
-        self._watch_dismissed()
+        self._watch_runs()
         self._settle_sweeps()
+        self._retain()
         free = self.capacity - self.active()
         if free <= 0 or self._stopping.is_set():
             return
@@ -166,15 +177,28 @@ class Scheduler:
             self._submit(job)
 
     def _submit(self, job: Job) -> None:
+        from ..sweep import job_scene
+
         s = self.settings
+        scene = job_scene(self.store, job, self._bases)
+        if scene is None:  # a sweep point whose sweep's row is gone: nothing to run
+            self.store.finish(
+                job.id,
+                job.attempt,
+                "failed",
+                "failed: its sweep (and so its base scene) no longer exists",
+                error={"title": "Sweep gone", "detail": "the sweep's base scene is gone"},
+            )
+            return
         task = Task(
             job_id=job.id,
             attempt=job.attempt,
-            scene=job.scene,
+            scene=scene,
             job_dir=str(self.job_dir(job.id)),
             db_path=str(s.db_path),
             progress_interval=s.progress_interval,
             cancel_poll_interval=s.cancel_poll_interval,
+            wall_time_limit=s.wall_time_limit,
         )
         try:
             submit_task = getattr(self.executor, "submit_task", None)
@@ -186,18 +210,20 @@ class Scheduler:
             log.exception("could not submit job %s", job.id)
             self.store.finish(job.id, job.attempt, "accepted", f"queued (submit failed: {exc})")
             return
-        run = _Run(job.id, job.attempt, future)
+        run = _Run(job.id, job.attempt, future, submitted=time.monotonic())
         with self._lock:
             self._runs[job.id] = run
         future.add_done_callback(functools.partial(self._done, run))
 
-    def _watch_dismissed(self) -> None:
+    def _watch_runs(self) -> None:
         with self._lock:
             runs = list(self._runs.values())
         now = time.monotonic()
         for run in runs:
             job = self.store.get(run.job_id)
             if job is None or job.status == "running" and job.attempt == run.attempt:
+                if job is not None and self._past_limit(run, now):
+                    self._stop_overdue(run, now)
                 continue
             if run.dismissed_seen is None:
                 run.dismissed_seen = now
@@ -209,6 +235,60 @@ class Scheduler:
                 if callable(kill) and kill(run.future):
                     log.warning("job %s ignored its cancel flag; its worker was killed", run.job_id)
                 run.dismissed_seen = now  # try again after another grace period
+
+    def _past_limit(self, run: _Run, now: float) -> bool:
+        """A run the worker should have stopped at its wall-time limit by now."""
+        s = self.settings
+        return now - run.submitted > s.wall_time_limit + s.cancel_grace
+
+    def _stop_overdue(self, run: _Run, now: float) -> None:
+        """Fail a run that went on past its wall-time limit (the worker did not stop it: a
+        long stretch without a progress report, or a worker that cannot reach the job table)
+        and kill its worker; the files it wrote stay."""
+        limit = self.settings.wall_time_limit
+        elapsed = now - run.submitted
+        why = (
+            f"the run exceeded the wall-time limit of {limit:g} s (TSUNAMI2D_WALL_TIME_LIMIT) "
+            f"and did not stop by itself; it was stopped after {elapsed:.0f} s"
+        )
+        if not self.store.finish(
+            run.job_id,
+            run.attempt,
+            "failed",
+            f"failed: {why}",
+            error={
+                "title": "Wall-time limit exceeded",
+                "detail": why,
+                "kind": "WallTimeLimit",
+                "diagnosis": {
+                    "quantity": "wall time",
+                    "value": elapsed,
+                    "limit": limit,
+                    "unit": "s",
+                    "fix": WALL_TIME_FIX,
+                },  # fmt: skip
+            },
+        ):
+            return
+        log.warning("job %s: %s", run.job_id, why)
+        run.dismissed_seen = now  # from here on it is stopped as a dismissed run would be
+        cancel = getattr(self.executor, "cancel_run", None)
+        if callable(cancel):
+            cancel(run.job_id, run.attempt)
+        kill = getattr(self.executor, "kill", None)
+        if callable(kill):
+            kill(run.future)
+
+    def _retain(self) -> None:
+        """A retention pass when ``retention_interval`` has passed since the last."""
+        now = time.monotonic()
+        if now - self._last_retention < self.settings.retention_interval:
+            return
+        self._last_retention = now
+        try:
+            self.retention = apply_retention(self.store, self.settings, self.leases)
+        except Exception:  # retention must never stop the scheduling
+            log.exception("retention pass failed")
 
     def _done(self, run: _Run, future: Future[Any]) -> None:
         with self._lock:
@@ -257,9 +337,11 @@ class Scheduler:
             error=outcome.error,
             outputs=outcome.outputs,
         )
-        if outcome.status == "dismissed":
+        if recorded and outcome.status == "dismissed":
             remove_results(job_dir)
-        if not recorded:
+        elif not recorded:
+            # Only a dismissed job loses its files: one failed meanwhile (stopped at its
+            # wall-time limit by _stop_overdue) keeps what its run wrote.
             job = self.store.get(run.job_id)
             if job is not None and job.status == "dismissed":
                 remove_results(job_dir)

@@ -63,9 +63,15 @@ CREATE INDEX IF NOT EXISTS jobs_owner ON jobs(owner, created);
 CREATE INDEX IF NOT EXISTS jobs_scene ON jobs(scene_hash, status);
 """
 
-#: Columns added after the first schema (sweeps; the submitting client's address): added to
-#: an older table when it is opened.
-_ADDED_COLUMNS = {"parent": "TEXT", "point": "INTEGER", "params": "TEXT", "client": "TEXT"}
+#: Columns added after the first schema (sweeps; the submitting client's address; a sweep
+#: point's overrides of its sweep's base scene): added to an older table when it is opened.
+_ADDED_COLUMNS = {
+    "parent": "TEXT",
+    "point": "INTEGER",
+    "params": "TEXT",
+    "client": "TEXT",
+    "overrides": "TEXT",
+}
 _ADDED_INDEXES = "CREATE INDEX IF NOT EXISTS jobs_parent ON jobs(parent, point);"
 #: The process whose rows the scheduler runs; other processes' rows (sweeps) are settled from
 #: their children.
@@ -100,11 +106,14 @@ class Job:
     point: int | None = None  # its index in the sweep
     params: dict[str, Any] | None = None  # its parameter values (dotted path -> value)
     client: str | None = None  # the submitter's address, kept when auth is off (its quota)
+    # A sweep point's [keys, value] pairs on its sweep's base scene (``scene`` is then empty;
+    # tsunami2d_service.sweep.job_scene rebuilds it); None: ``scene`` is the whole scene.
+    overrides: list[Any] | None = None
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> Job:
         d = dict(row)
-        for key in ("error", "estimate", "outputs", "params"):
+        for key in ("error", "estimate", "outputs", "params", "overrides"):
             d[key] = json.loads(d[key]) if d[key] is not None else None
         return cls(**d)
 
@@ -329,6 +338,7 @@ class JobStore:
         point: int | None = None,
         params: dict[str, Any] | None = None,
         client: str | None = None,
+        overrides: list[Any] | None = None,
         children: Sequence[dict[str, Any]] = (),
     ) -> Job:
         """Add a job. Raises :class:`IdempotencyConflict` if the owner already used the key,
@@ -377,8 +387,8 @@ class JobStore:
             "INSERT INTO jobs (id, owner, process_id, status, scene, scene_hash, "
             "engine_version, idempotency_key, request_hash, progress, message, created, "
             "started, finished, updated, reused_from, estimate, outputs, attempt, parent, "
-            "point, params, client) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            "point, params, client, overrides) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             (
                 r["job_id"],
                 r["owner"],
@@ -403,6 +413,7 @@ class JobStore:
                 r.get("point"),
                 _dumps(r.get("params")),
                 r.get("client"),
+                _dumps(r.get("overrides")),
             ),
         )
 
@@ -532,6 +543,47 @@ class JobStore:
             "UPDATE jobs SET message = ?, updated = ? WHERE id = ?",
             (message, time.time(), job_id),
         )
+
+    # -- retention ----------------------------------------------------------------------------
+    def finished_units(self) -> list[tuple[str, float]]:
+        """``(id, finished)`` of every finished job that is not a sweep's point (a sweep stands
+        for its points; a point whose sweep's row is gone stands for itself), oldest first; a
+        unit with an unfinished member is left out."""
+        rows = self._db().execute(
+            "SELECT id, COALESCE(finished, updated) AS t FROM jobs AS j "
+            "WHERE status IN ('successful', 'failed', 'dismissed') AND (parent IS NULL "
+            "OR NOT EXISTS (SELECT 1 FROM jobs AS p WHERE p.id = j.parent)) "
+            "AND NOT EXISTS (SELECT 1 FROM jobs AS c WHERE c.parent = j.id "
+            "AND c.status IN ('accepted', 'running')) ORDER BY t, id"
+        )
+        return [(str(r[0]), float(r[1])) for r in rows]
+
+    def unit_members(self, job_id: str) -> list[str]:
+        """The job and, for a sweep, its points."""
+        rows = self._db().execute(
+            "SELECT id FROM jobs WHERE id = ? OR parent = ?", (job_id, job_id)
+        )
+        return [str(r[0]) for r in rows]
+
+    def delete_unit(self, job_id: str) -> list[str]:
+        """Delete a finished job (a sweep with its points) in one transaction; the ids deleted,
+        none if a member is unfinished (queued or running) by now."""
+        with self._tx() as db:
+            found = db.execute("SELECT id FROM jobs WHERE id = ? OR parent = ?", (job_id, job_id))
+            ids = [str(r[0]) for r in found]
+            busy = db.execute(
+                "SELECT COUNT(*) FROM jobs WHERE (id = ? OR parent = ?) "
+                "AND status IN ('accepted', 'running')",
+                (job_id, job_id),
+            ).fetchone()[0]
+            if busy:
+                return []
+            db.execute("DELETE FROM jobs WHERE id = ? OR parent = ?", (job_id, job_id))
+        return ids
+
+    def all_ids(self) -> set[str]:
+        """Every job id in the table."""
+        return {str(r[0]) for r in self._db().execute("SELECT id FROM jobs")}
 
 
 class QueueFull(Exception):

@@ -15,6 +15,11 @@ that reports through Dask worker events and reads a Dask ``Event`` as the cancel
   only in its dynamic phase, so while a fluid fill settles and during the gravity turn-on
   the progress callback raises
   :class:`Stopped` instead, which the engine turns into a closed, incomplete result.
+* Wall-time limit: an attempt still running ``wall_time_limit`` seconds after it started is
+  stopped the same way (``should_stop``, or :class:`Stopped` from the progress callback) and
+  fails with a diagnosis; the engine has closed its result file by then (a file stopped in the
+  dynamic analysis has status ``cancelled``, during the turn-on ``incomplete``), which is kept
+  and served as the failed job's partial result.
 * A worker whose parent (the service) died stops too, so an orphan never computes for nobody.
 """
 
@@ -34,6 +39,12 @@ from .store import JobStore
 
 log = logging.getLogger(__name__)
 
+#: What to do about a run stopped at the wall-time limit.
+WALL_TIME_FIX = (
+    "make the run cheaper (shorter run.duration, a coarser fill radius or SPH spacing, a larger "
+    "run.safety_factor) or ask the operator to raise TSUNAMI2D_WALL_TIME_LIMIT"
+)
+
 
 @dataclass(frozen=True)
 class Task:
@@ -46,6 +57,7 @@ class Task:
     db_path: str
     progress_interval: float = 0.5
     cancel_poll_interval: float = 0.25
+    wall_time_limit: float | None = None  # s from the start of the attempt; None: no limit
 
 
 @dataclass(frozen=True)
@@ -104,6 +116,19 @@ class _Monitor:
         self.phase = ""
         self.phase_wall = 0.0
         self.phase_fraction = 0.0
+        self.started = time.monotonic()
+        self.last: Any = None  # the engine's last Progress
+        self.timed_out: float | None = None  # wall seconds when the limit stopped the run
+
+    def _over_time(self) -> bool:
+        """True (and the run told to stop) once the attempt has run past its wall-time limit."""
+        limit = self.task.wall_time_limit
+        if self.timed_out is None and limit is not None:
+            elapsed = time.monotonic() - self.started
+            if elapsed > limit:
+                self.timed_out = elapsed
+                self.stop = True
+        return self.timed_out is not None
 
     def _orphaned(self) -> bool:
         return os.getppid() != self.ppid
@@ -134,16 +159,18 @@ class _Monitor:
 
     def progress(self, p: Any) -> None:
         now = time.monotonic()
+        self.last = p
         msg = self.message(p)
         if now - self.last_write >= self.task.progress_interval or p.fraction >= 1.0:
             self.last_write = now
             if not self.channel.report(100.0 * p.fraction, msg):
                 self.stop = True
-        if p.phase in ("fill", "turn-on") and (self.stop or self._orphaned()):
-            raise Stopped(f"dismissed during {p.phase}")
+        if p.phase in ("fill", "turn-on") and (self._over_time() or self.stop or self._orphaned()):
+            why = "at the wall-time limit" if self.timed_out is not None else "dismissed"
+            raise Stopped(f"{why} during {p.phase}")
 
     def should_stop(self) -> bool:
-        if self.stop or self._orphaned():
+        if self._over_time() or self.stop or self._orphaned():
             return True
         now = time.monotonic()
         if now - self.last_check >= self.task.cancel_poll_interval:
@@ -183,6 +210,8 @@ def run_attempt(task: Task, job_dir: Path, channel: Any) -> Outcome:
             should_stop=monitor.should_stop,
         )
     except Stopped:
+        if monitor.timed_out is not None:
+            return _timed_out(task, monitor, job_dir)
         return Outcome("dismissed", "stopped on request during turn-on")
     except NumericalInstability as exc:
         kind = type(exc).__name__
@@ -200,6 +229,8 @@ def run_attempt(task: Task, job_dir: Path, channel: Any) -> Outcome:
             {"title": "Run failed", "detail": f"{type(exc).__name__}: {exc}"},
         )
     if summary.status == "cancelled":
+        if monitor.timed_out is not None:
+            return _timed_out(task, monitor, job_dir)
         return Outcome("dismissed", "stopped on request")
     info = summary.as_dict()
     try:
@@ -218,6 +249,38 @@ def run_attempt(task: Task, job_dir: Path, channel: Any) -> Outcome:
     if summary.warnings:
         msg += "; warnings: " + "; ".join(summary.warnings)
     return Outcome("successful", msg, None, outputs, info)
+
+
+def _timed_out(task: Task, monitor: _Monitor, job_dir: Path) -> Outcome:
+    """The failed outcome of an attempt stopped at its wall-time limit, with a diagnosis."""
+    limit = float(task.wall_time_limit or 0.0)
+    elapsed = float(monitor.timed_out or 0.0)
+    p = monitor.last
+    where = "before the model was built"
+    diagnosis: dict[str, Any] = {"quantity": "wall time", "value": elapsed, "limit": limit,
+                                 "unit": "s", "fix": WALL_TIME_FIX}  # fmt: skip
+    if p is not None:
+        where = (
+            f"in phase {p.phase!r} at t = {p.time:.4g} s of {p.end_time:g} s simulated, "
+            f"step {p.steps}"
+        )
+        diagnosis.update(phase=p.phase, time=p.time, end_time=p.end_time, step=p.steps)
+    kept = (job_dir / RESULT_FILE).is_file()
+    detail = (
+        f"the run exceeded the wall-time limit of {_duration(limit)} (TSUNAMI2D_WALL_TIME_LIMIT) "
+        f"and was stopped after {_duration(elapsed)}, {where}; "
+        + ("its partial result is kept (results/hdf5)" if kept else "it had written no result yet")
+    )
+    return Outcome(
+        "failed",
+        f"failed: {detail}",
+        {
+            "title": "Wall-time limit exceeded",
+            "detail": detail,
+            "diagnosis": diagnosis,
+            "kind": "WallTimeLimit",
+        },  # fmt: skip
+    )
 
 
 # -- warm-up ------------------------------------------------------------------------------------

@@ -98,6 +98,7 @@ def health(services: ServicesDep, details: DetailsDep) -> JSONResponse:
         },
         "database": {"journal_mode": s.store.journal_mode()},
         "recovered_at_start": s.scheduler.recovered,
+        "retention": None if s.scheduler.retention is None else s.scheduler.retention.as_dict(),
         "uptime_seconds": round(time.time() - s.scheduler.started_at, 1),
     }
     return JSONResponse(body, status_code=200 if status == "ok" else 503, media_type=JSON)

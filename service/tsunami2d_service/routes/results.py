@@ -3,18 +3,24 @@
 The JSON outputs are files the worker wrote next to the HDF5 file (see
 :mod:`tsunami2d_service.outputs`); the routes only pick the file and, for CSV, reformat it.
 The API process never opens the HDF5 file: it streams it.
+
+Every output route holds a lease on the job (:class:`~tsunami2d_service.retention.Leases`) from
+before it reads the job's row until the response's last byte is sent (a streamed file: until
+:class:`_LeasedFile` has sent it), so that retention never deletes a result being served.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response
+from starlette.types import Receive, Scope, Send
 
 from ..deps import OwnerDep, ServicesDep
 from ..jobs.store import Job
@@ -32,10 +38,11 @@ from ..problems import (
     PROBLEM_JSON,
     Problem,
     job_dismissed,
+    no_such_job,
     result_damaged,
     result_not_ready,
 )
-from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID, sweep_csv
+from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID, job_scene, sweep_csv
 from ..views import JSON, failure, link
 from .jobs import find_job
 from .processes import OUTPUTS, SWEEP_OUTPUT_TITLES
@@ -46,6 +53,50 @@ log = logging.getLogger("tsunami2d_service")
 Format = Literal["json", "csv"]
 OGC_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
 CSV = "text/csv; charset=utf-8"
+
+
+class _Lease:
+    """A lease on one job's results, released once: by the route, or by the file response
+    it was handed to (:meth:`file`) when that has sent the file."""
+
+    def __init__(self, services: ServicesDep, job_id: str) -> None:
+        self.leases = services.scheduler.leases
+        self.job_id = job_id
+        self.handed = False
+
+    def release(self) -> None:
+        self.leases.release(self.job_id)
+
+    def file(self, path: Path, media_type: str, filename: str | None = None) -> FileResponse:
+        """A file response that releases the lease when it is done (sent or broken off)."""
+        self.handed = True
+        return _LeasedFile(self, path, media_type=media_type, filename=filename)
+
+
+class _LeasedFile(FileResponse):
+    def __init__(self, lease: _Lease, path: Path, **kwargs: Any) -> None:
+        super().__init__(path, **kwargs)
+        self._lease = lease
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            self._lease.release()
+
+
+@contextmanager
+def _serving(services: ServicesDep, job_id: str) -> Iterator[_Lease]:
+    """A lease on ``job_id`` for the route (404 no-such-job if the job is being deleted),
+    released at the end unless handed to a file response."""
+    if not services.scheduler.leases.acquire(job_id):
+        raise no_such_job(job_id)
+    lease = _Lease(services, job_id)
+    try:
+        yield lease
+    finally:
+        if not lease.handed:
+            lease.release()
 
 
 def _finished(services: ServicesDep, owner: str, job_id: str, allow_failed: bool = False) -> Job:
@@ -88,8 +139,8 @@ def _file(services: ServicesDep, job: Job, output: str, name: str | None = None)
     return path
 
 
-def _json_file(path: Path) -> FileResponse:
-    return FileResponse(path, media_type=JSON)
+def _json_file(lease: _Lease, path: Path) -> FileResponse:
+    return lease.file(path, JSON)
 
 
 def _load(job: Job, output: str, path: Path) -> Any:
@@ -150,11 +201,12 @@ def runup(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    job = _finished(services, owner, jobID)
-    path = _file(services, job, "runup")
-    if format == "csv":
-        return Response(_converted(job, "runup", path, runup_csv), media_type=CSV)
-    return _json_file(path)
+    with _serving(services, jobID) as lease:
+        job = _finished(services, owner, jobID)
+        path = _file(services, job, "runup")
+        if format == "csv":
+            return Response(_converted(job, "runup", path, runup_csv), media_type=CSV)
+        return _json_file(lease, path)
 
 
 @router.get(
@@ -168,24 +220,25 @@ def wall_forces(
     series: Annotated[bool, Query(description="add the time series")] = False,
     format: Format = "json",
 ) -> Response:
-    job = _finished(services, owner, jobID)
-    if format == "csv":
+    with _serving(services, jobID) as lease:
+        job = _finished(services, owner, jobID)
+        if format == "csv":
+            series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
+            return Response(
+                _converted(job, "wall-forces", series_path, wall_forces_csv), media_type=CSV
+            )
+        path = _file(services, job, "wall-forces")
+        if not series:
+            return _json_file(lease, path)
         series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
-        return Response(
-            _converted(job, "wall-forces", series_path, wall_forces_csv), media_type=CSV
-        )
-    path = _file(services, job, "wall-forces")
-    if not series:
-        return _json_file(path)
-    series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
-    ts = _converted(job, "wall-forces", series_path, lambda d: dict(d["structures"]))
+        ts = _converted(job, "wall-forces", series_path, lambda d: dict(d["structures"]))
 
-    def with_series(doc: Any) -> Any:
-        for name, entry in doc["structures"].items():
-            entry["series"] = ts.get(name)
-        return doc
+        def with_series(doc: Any) -> Any:
+            for name, entry in doc["structures"].items():
+                entry["series"] = ts.get(name)
+            return doc
 
-    return JSONResponse(_converted(job, "wall-forces", path, with_series), media_type=JSON)
+        return JSONResponse(_converted(job, "wall-forces", path, with_series), media_type=JSON)
 
 
 @router.get(
@@ -198,16 +251,18 @@ def gauges(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    job = _finished(services, owner, jobID)
-    path = _file(services, job, "gauges")
-    if format == "csv":
-        return Response(_converted(job, "gauges", path, gauges_csv), media_type=CSV)
-    return _json_file(path)
+    with _serving(services, jobID) as lease:
+        job = _finished(services, owner, jobID)
+        path = _file(services, job, "gauges")
+        if format == "csv":
+            return Response(_converted(job, "gauges", path, gauges_csv), media_type=CSV)
+        return _json_file(lease, path)
 
 
 @router.get("/jobs/{jobID}/results/energy", summary="Energy budget time series")
 def energy(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
-    return _json_file(_file(services, _finished(services, owner, jobID), "energy"))
+    with _serving(services, jobID) as lease:
+        return _json_file(lease, _file(services, _finished(services, owner, jobID), "energy"))
 
 
 @router.get(
@@ -220,7 +275,10 @@ def plan(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
         raise job_dismissed(jobID)
     import tsunami2d
 
-    terms = tsunami2d.plan(json.loads(job.scene)).as_dict()
+    scene = job_scene(services.store, job)
+    if scene is None:  # a point whose sweep was deleted meanwhile
+        raise no_such_job(jobID)
+    terms = tsunami2d.plan(json.loads(scene)).as_dict()
     return JSONResponse(
         {"terms": terms, "estimate": job.estimate, "engine_version": job.engine_version},
         media_type=JSON,
@@ -234,17 +292,20 @@ def plan(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
     responses={200: {"content": {"application/x-hdf5": {}}}},
 )
 def hdf5(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
-    job = _finished(services, owner, jobID, allow_failed=True)
-    path = services.scheduler.job_dir(job.id) / RESULT_FILE
-    if not path.is_file():
-        if job.status == "failed":
-            doc = failure(job)
-            return JSONResponse(doc, status_code=500, media_type=PROBLEM_JSON)
-        if job.outputs is not None and "hdf5" in job.outputs:  # it was there when it finished
-            log.error("job %s: %s is missing", job.id, path)
-            raise result_damaged(job.id, "hdf5", f"{RESULT_FILE} is missing")
-        raise Problem(404, "No such output", f"job {job.id} has no HDF5 file", type=NO_SUCH_OUTPUT)
-    return FileResponse(path, media_type="application/x-hdf5", filename=f"{job.id}.h5")
+    with _serving(services, jobID) as lease:
+        job = _finished(services, owner, jobID, allow_failed=True)
+        path = services.scheduler.job_dir(job.id) / RESULT_FILE
+        if not path.is_file():
+            if job.status == "failed":
+                doc = failure(job)
+                return JSONResponse(doc, status_code=500, media_type=PROBLEM_JSON)
+            if job.outputs is not None and "hdf5" in job.outputs:  # there when it finished
+                log.error("job %s: %s is missing", job.id, path)
+                raise result_damaged(job.id, "hdf5", f"{RESULT_FILE} is missing")
+            raise Problem(
+                404, "No such output", f"job {job.id} has no HDF5 file", type=NO_SUCH_OUTPUT
+            )
+        return lease.file(path, "application/x-hdf5", filename=f"{job.id}.h5")
 
 
 def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> tuple[Job, Path]:
@@ -270,10 +331,11 @@ def sweep_table(
     owner: OwnerDep,  # noqa: N803
     format: Format = "json",
 ) -> Response:
-    job, path = _sweep_file(services, owner, jobID, "sweep")
-    if format == "csv":
-        return Response(_converted(job, "sweep", path, sweep_csv), media_type=CSV)
-    return _json_file(path)
+    with _serving(services, jobID) as lease:
+        job, path = _sweep_file(services, owner, jobID, "sweep")
+        if format == "csv":
+            return Response(_converted(job, "sweep", path, sweep_csv), media_type=CSV)
+        return _json_file(lease, path)
 
 
 @router.get(
@@ -283,5 +345,6 @@ def sweep_table(
     responses={200: {"content": {"image/png": {}}}},
 )
 def sweep_plot(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
-    _, path = _sweep_file(services, owner, jobID, "sweep-plot")
-    return FileResponse(path, media_type="image/png")
+    with _serving(services, jobID) as lease:
+        _, path = _sweep_file(services, owner, jobID, "sweep-plot")
+        return lease.file(path, "image/png")
