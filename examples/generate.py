@@ -207,13 +207,52 @@ def submarine_landslide() -> dict[str, Any]:
     )  # fmt: skip
 
 
-#: Spacing of the seed case's SPH water, ft: the rock discs (radius 10 ft) are then 8 dp across
-#: (4 dp, the least the engine takes, let water caught under the rock reach 1.27 rho0 at 13 s).
-SEED_SPH_SPACING = 2.5
+#: Spacing of the SPH versions' water, ft: the examples' 10 ft beds are then the SPH kernel's
+#: support 2h = 4 dp thick, the least the engine takes, and their rock discs (radius 6-10 ft)
+#: 4.8-8 dp across.
+SPH_SPACING = 2.5
+
+
+def sph_version(sc: dict[str, Any], spacing: float = SPH_SPACING) -> dict[str, Any]:
+    """An example with its water as SPH (model 'sph' at ``spacing`` ft) and everything else
+    as it is: its rock, slide or impactor discs in the water are coupled two-way. Elements
+    thinner than the kernel's support (4 spacings) are thickened downwards (their lower two
+    corners, corners 2 and 3, moved down), their top faces unchanged."""
+    sc = json.loads(json.dumps(sc))
+    sc["name"] += "_sph"
+    sc["description"] = (
+        f"{sc['description']} Its water as SPH (spacing {spacing:g} ft), as "
+        f"examples/generate.py's sph_version makes it."
+    )
+    for b in sc["bodies"]:
+        if b["role"] == "water":
+            b["model"] = "sph"
+            b["sph"] = {"spacing": spacing}
+            b["fill"] = {"polygon": b["fill"]["polygon"]}
+    sc["materials"]["water"] = {"unit_weight": sc["materials"]["water"]["unit_weight"]}
+    support = 4.0 * spacing
+    for e in sc["elements"]:
+        c = e["corners"]
+        top = (c[1][0] - c[0][0], c[1][1] - c[0][1])
+        across = abs(top[0] * (c[0][1] - c[3][1]) - top[1] * (c[0][0] - c[3][0]))
+        width = across / math.hypot(*top)  # corner 3 below corner 0, square to the top face
+        if width < support:
+            drop = (support - width) * math.hypot(*top) / abs(top[0]) + 1e-6
+            c[2][1] -= drop
+            c[3][1] -= drop
+    # SPH water takes its own time step (the CFL): "auto" is what the disc scenes have
+    sc["run"].pop("time_step", None)
+    return sc
+
+
+#: Spacing of the seed case's SPH water, ft: the coarsest the rock discs (radius 10 ft) allow,
+#: 4 dp across, so that it runs in minutes (benchmarks/seed_sph.py runs it finer).
+SEED_SPH_SPACING = 5.0
+#: Simulated time of the SPH seed case, s (the paper's is 60 s; see reservoir_rockfall_sph).
+SEED_SPH_DURATION = 25.0
 #: Element thickness of the SPH seed case, ft, measured vertically: at least the SPH kernel's
-#: support 2h = 10 ft across the 40 deg slope (the paper's 10 ft elements are thinner than it
-#: is on the slopes once it is measured square to them).
-SEED_SPH_THICKNESS = 15.0
+#: support 2h = 20 ft square to the 40 deg slope (30 cos 40 = 23 ft).
+SEED_SPH_THICKNESS = 30.0
 
 
 def reservoir_rockfall_sph() -> dict[str, Any]:
@@ -226,8 +265,13 @@ def reservoir_rockfall_sph() -> dict[str, Any]:
         "The paper's reservoir rockfall (reservoir_rockfall.json) with its water as SPH "
         f"(spacing {SEED_SPH_SPACING:g} ft, 100 ft deep: H/dp = {100 / SEED_SPH_SPACING:g}) and "
         "the rock as the paper's discs, coupled two-way; the basal elements thickened "
-        f"downwards to {SEED_SPH_THICKNESS:g} ft (their surfaces unchanged)."
+        f"downwards to {SEED_SPH_THICKNESS:g} ft (their surfaces unchanged); "
+        f"{SEED_SPH_DURATION:g} s of the paper's 60 (docs/seed-case.md)."
     )
+    # Beyond ~27 s the water crushed under the rock pile (gaps under a spacing between discs
+    # 4 dp across) passes 1 % of the water and the run stops (docs/seed-case.md): 25 s covers
+    # the wave's run across the reservoir, its run-up and its strike on the cliff.
+    sc["run"]["duration"] = SEED_SPH_DURATION
     w = sc["bodies"][0]
     w["model"] = "sph"
     w["sph"] = {"spacing": SEED_SPH_SPACING}
@@ -241,9 +285,19 @@ def reservoir_rockfall_sph() -> dict[str, Any]:
     return sc
 
 
+#: The examples that get an SPH version (earthquake_reservoir's base shaking does not work
+#: with SPH water yet).
+SPH_VERSIONS = ("fault_offset", "tectonic_tilt", "meteor_impact", "breakwater",
+                "submarine_landslide")  # fmt: skip
+
+
 if __name__ == "__main__":
+    made = {}
     for make in (fault_offset, tectonic_tilt, earthquake_reservoir, meteor_impact, breakwater,
                  submarine_landslide, reservoir_rockfall_sph):  # fmt: skip
-        sc = make()
+        made[make.__name__] = make()
+    for name in SPH_VERSIONS:
+        made[f"{name}_sph"] = sph_version(made[name])
+    for sc in made.values():
         (HERE / f"{sc['name']}.json").write_text(json.dumps(sc, indent=1) + "\n")
         print(sc["name"])

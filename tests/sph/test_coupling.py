@@ -221,3 +221,50 @@ def test_water_crushed_between_solids_is_taken_out_with_its_energy_booked() -> N
     x, _ = m.positions_in_initial_order()
     assert np.isnan(x[gone]) and np.isfinite(np.delete(x, gone)).all()
     c.step()  # and the run goes on
+
+
+def test_water_that_leaves_the_domain_is_taken_out_or_fails_the_run() -> None:
+    """domain.on_exit 'remove': a particle beyond the domain box is taken out, counted apart
+    from crushed water (it does not count against the 1 % limit) and its energy booked;
+    'error': the watchdog names it."""
+    c = coupled(0.6, 0.4, 0.02, (0.3, 0.2, 0.08), 2000.0)
+    m = c.sph
+    m.domain = (-0.5, 1.1, -0.5, 2.0)
+    k = int(np.argmax(m.fy))
+    m.fx[k] = 1.5  # thrown clear over the right wall
+    m.remove_outside = False
+    with pytest.raises(tsunami2d.sph.SphWatchdogError, match="left the domain"):
+        m.check()
+    m.remove_outside = True
+    e0 = m.energies().balance
+    m.check()
+    assert m.left_domain == 1 and m.excluded == 1
+    assert m.energies().balance == pytest.approx(e0, rel=1e-12)
+
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "duration"),
+    [("reservoir_rockfall_sph", 0.2), ("fault_offset_sph", 0.2), ("tectonic_tilt_sph", 0.2),
+     ("meteor_impact_sph", 0.05), ("breakwater_sph", 0.2), ("submarine_landslide_sph", 0.2)],
+)  # fmt: skip
+def test_sph_example_scene_runs(name: str, duration: float) -> None:
+    """Each SPH example (examples/generate.py's sph_version of a disc example, and the seed
+    case's) loads, plans SPH water (coupled where it has solid discs), and runs its first
+    0.2 s (the meteor, whose 300 ft/s impact sets c0 at 10 times that: 0.05 s) without the
+    watchdog stopping it; its water's energy books close to 1 % of the larger of the initial
+    potential energy and the work put in."""
+    sc = tsunami2d.load_scene(EXAMPLES / f"{name}.json").model_dump(by_alias=True)
+    sc["run"]["duration"] = duration
+    sc["outputs"]["frames"] = None
+    sc["outputs"]["energy"] = True
+    scene = tsunami2d.parse_scene(sc)
+    plan = tsunami2d.plan(scene)
+    solids = any(b.model == "discs" for b in scene.bodies)
+    assert plan["sph_water"] and plan["sph_disc_coupling"] == solids
+    summary = tsunami2d.simulate(scene)
+    assert summary.status == "complete"
+    assert summary.recorders["energy"]["max_balance_error_fraction"] < 0.01

@@ -310,6 +310,10 @@ def simulate_sph(
     setup = build_sph_water(si, None if solids is None else solids.discs())
     m = setup.model
     n_discs = 0 if solids is None else solids.model.n_discs
+    if si.domain is not None:
+        d = si.domain
+        m.domain = (d.xmin, d.xmax, d.ymin, d.ymax)
+        m.remove_outside = d.on_exit == "remove"
     governor = ThreadGovernor(m.n_fluid + n_discs, threads)
     try:
         if solids is not None:
@@ -352,11 +356,17 @@ def simulate_sph(
             if writer is not None:
                 writer.close(status="incomplete", diagnosis=repr(exc))
             raise
-        if m.excluded:
+        if m.left_domain:
             warnings.append(
-                f"{m.excluded} water particles were taken out of the run for a density outside "
-                f"[{1 - m.params.rho_band:g}, {1 + m.params.rho_band:g}] rho0 (water crushed in "
-                "a gap under the spacing between solids; their energy is booked as removed)"
+                f"{m.left_domain} water particles left the domain and were taken out (their "
+                "energy is booked as removed)"
+            )
+        if m.excluded - m.left_domain:
+            warnings.append(
+                f"{m.excluded - m.left_domain} water particles were taken out of the run for a "
+                f"density outside [{1 - m.params.rho_band:g}, {1 + m.params.rho_band:g}] rho0 "
+                "or a collapsing time step (water crushed in a gap under the spacing between "
+                "solids; their energy is booked as removed)"
             )
         if m.put_back:
             warnings.append(

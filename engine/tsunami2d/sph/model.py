@@ -18,6 +18,10 @@ from tsunami2d.sph.setup import fill_polygon
 Motion = Callable[[float], np.ndarray]
 #: Passes of SphModel.put_back_from_discs over the discs at most.
 PUT_BACK_PASSES = 8
+#: Where a particle caught in a solid goes: this many spacings outside its surface.
+#: (1 dp was tried on the seed case: particles then stayed inside touching discs after the
+#: passes, at 7.8 s instead of running to 25 s)
+PUT_BACK_GAP = 0.5
 #: The per-particle fluid state, in the cell order of the last list build.
 FLUID_ARRAYS = ("fx", "fy", "fvx", "fvy", "frho", "fvx_m", "fvy_m", "frho_m", "fm", "fluid_id")
 #: With exclusion on, the run fails once more than this fraction of the particles is out.
@@ -212,6 +216,11 @@ class SphModel:
         #: exclusion (exclude_out_of_band): particles whose density leaves the watchdog's band
         #: are taken out of the run instead of failing it (off by default)
         self.exclude_out_of_band = False
+        #: (xmin, xmax, ymin, ymax) [m]: particles beyond it are taken out at the watchdog's
+        #: checks (the scene's domain with on_exit "remove"); None: kept wherever they go
+        self.domain: tuple[float, float, float, float] | None = None
+        self.left_domain = 0  # of the excluded, those that left the domain
+        self.remove_outside = True  # False: a particle beyond the domain fails the run
         self.n_initial = nf
         self.excluded = 0
         self.excluded_energy = 0.0  # J/m: kinetic + potential + compression of those taken out
@@ -416,8 +425,17 @@ class SphModel:
             if rc == integrate.RC_NONFINITE:
                 self._fail("non-finite acceleration, velocity or density rate")
             if rc == integrate.RC_DT_MIN:
+                i, why = self._dt_culprit()
+                if self.exclude_out_of_band:
+                    # one particle crushed between solids sets the step: take it out
+                    self._exclude(np.arange(self.n_fluid) == i)
+                    self._check_excluded()
+                    self._rebuild()
+                    continue
                 self._fail(
-                    f"time step collapsed to {self.dt:.3e} s (< {self.params.dt_min_coef} h/c0)"
+                    f"time step collapsed to {self.dt:.3e} s (< {self.params.dt_min_coef} "
+                    f"h/c0), set by {why} of fluid particle {self.fluid_id[i]} at "
+                    f"({self.fx[i]:.4g}, {self.fy[i]:.4g}) m"
                 )
             rebuild = rc == integrate.RC_REBUILD
             if self.motion is not None:
@@ -464,14 +482,24 @@ class SphModel:
                 self._fail(f"non-finite {name[1:]} at fluid particle {self.fluid_id[i]}")
         r = self.frho / p.rho0
         out = (r < 1.0 - p.rho_band) | (r > 1.0 + p.rho_band)
+        if self.domain is not None:
+            x0, x1, y0, y1 = self.domain
+            gone = (self.fx < x0) | (self.fx > x1) | (self.fy < y0) | (self.fy > y1)
+            if gone.any() and not self.remove_outside:
+                i = int(np.argmax(gone))
+                self._fail(
+                    f"fluid particle {self.fluid_id[i]} left the domain at ({self.fx[i]:.4g}, "
+                    f"{self.fy[i]:.4g}) m (domain.on_exit 'remove' takes such particles out)"
+                )
+            if gone.any():
+                self.left_domain += int(gone.sum())
+                self._exclude(gone)
+                self._rebuild()
+                r = self.frho / p.rho0
+                out = (r < 1.0 - p.rho_band) | (r > 1.0 + p.rho_band)
         if out.any() and self.exclude_out_of_band:
             self._exclude(out)
-            if self.excluded > MAX_EXCLUDED_FRACTION * self.n_initial:
-                self._fail(
-                    f"{self.excluded} particles ({100 * self.excluded / self.n_initial:.2g} %, "
-                    f"limit {100 * MAX_EXCLUDED_FRACTION:g} %) taken out for a density outside "
-                    f"[{1 - p.rho_band:g}, {1 + p.rho_band:g}] rho0"
-                )
+            self._check_excluded()
             if not rebuilding:
                 self._rebuild()
             r = self.frho / p.rho0
@@ -492,6 +520,27 @@ class SphModel:
                 f"fluid particle {self.fluid_id[i]} at ({self.fx[i]:.4g}, {self.fy[i]:.4g}) m "
                 f"is {depth / p.dp:.2f} dp inside {where} (wall penetration; lower dt/cfl, "
                 f"raise c0, or {fix})"
+            )
+
+    def _dt_culprit(self) -> tuple[int, str]:
+        """The particle whose rates set the time step, and which limit: the acceleration
+        (sqrt(h/|a|)) or the sound, flow and viscous speeds (h / (c0 + |v| + mu))."""
+        h = self.params.h
+        a = np.hypot(self.ax, self.ay)
+        v = np.hypot(self.fvx, self.fvy) + self.mumax
+        i_a, i_v = int(np.argmax(a)), int(np.argmax(v))
+        if math.sqrt(h / max(a[i_a], 1e-300)) < h / (self.params.c0 + v[i_v]):
+            return i_a, f"the acceleration {a[i_a]:.3g} m/s^2"
+        return i_v, f"the speed + viscous rate {v[i_v]:.3g} m/s"
+
+    def _check_excluded(self) -> None:
+        crushed = self.excluded - self.left_domain
+        if crushed > MAX_EXCLUDED_FRACTION * self.n_initial:
+            self._fail(
+                f"{crushed} particles ({100 * crushed / self.n_initial:.2g} %, limit "
+                f"{100 * MAX_EXCLUDED_FRACTION:g} %) taken out for a density out of the band or "
+                "a collapsing time step: the water is crushed between solids; refine the "
+                "spacing"
             )
 
     def _exclude(self, mask: np.ndarray) -> None:
@@ -567,7 +616,7 @@ class SphModel:
         if inside.size == 0:
             return 0
         q = which[inside]
-        shift = depth[inside] + 0.5 * p.dp
+        shift = depth[inside] + PUT_BACK_GAP * p.dp
         x = self.fx[inside] + shift * nx[inside]
         y = self.fy[inside] + shift * ny[inside]
         k = self.kin[q]
@@ -607,8 +656,8 @@ class SphModel:
             r_in = np.maximum(dist, 1e-12 * rad)
             nx = np.where(dist > 1e-12 * rad, dx / r_in, 0.0)  # at the centre: straight up
             ny = np.where(dist > 1e-12 * rad, dy / r_in, 1.0)
-            rx = (rad + 0.5 * p.dp) * nx
-            ry = (rad + 0.5 * p.dp) * ny
+            rx = (rad + PUT_BACK_GAP * p.dp) * nx
+            ry = (rad + PUT_BACK_GAP * p.dp) * ny
             vx = k[d, 3] - k[d, 5] * ry
             vy = k[d, 4] + k[d, 5] * rx
             m = self.fm[inside]
