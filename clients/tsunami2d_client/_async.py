@@ -9,6 +9,7 @@ under asyncio and trio alike).
 from __future__ import annotations
 
 import builtins
+import hashlib
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -18,7 +19,17 @@ import anyio
 import httpx
 
 from . import _ops
-from ._core import Action, BaseClient, Call, Outcome, Program, Sink, Sleep, exchange
+from ._core import (
+    Action,
+    BaseClient,
+    Call,
+    Outcome,
+    Program,
+    Sink,
+    Sleep,
+    check_digest,
+    exchange,
+)
 from ._job import JobInfo
 from .results import Energy, Gauges, Plan, Runup, SweepTable, WallForces
 
@@ -98,10 +109,12 @@ class AsyncClient(BaseClient[httpx.AsyncBaseTransport]):
             try:
                 if action.save_to is None or not response.is_success:
                     await response.aread()
+                    check_digest(response, hashlib.sha256(response.content).digest())
                 else:
                     with Sink(action.save_to) as sink:
                         async for chunk in response.aiter_bytes():
                             sink.write(chunk)
+                        check_digest(response, sink.sha256.digest())
             finally:
                 await response.aclose()
         except httpx.TransportError as exc:

@@ -12,6 +12,9 @@ the wait loop are therefore the same code for both.
 
 from __future__ import annotations
 
+import base64
+import binascii
+import hashlib
 import os
 import random
 from collections.abc import Callable, Generator, Mapping
@@ -22,7 +25,13 @@ from typing import Generic, TypeVar
 import httpx
 
 from ._version import __version__
-from .errors import ConnectionFailed, Timeout, error_from_response, retry_after_seconds
+from .errors import (
+    ConnectionFailed,
+    DigestMismatch,
+    Timeout,
+    error_from_response,
+    retry_after_seconds,
+)
 
 T = TypeVar("T")
 TransportT = TypeVar("TransportT")
@@ -151,9 +160,41 @@ class Options:
         return after if after <= self.max_retry_after else None
 
 
+class BodyDigestMismatch(httpx.TransportError):
+    """A body that does not match its ``Digest``: retried like a broken transfer, then raised
+    as :class:`~tsunami2d_client.errors.DigestMismatch`."""
+
+
+def expected_digest(headers: httpx.Headers) -> bytes | None:
+    """The SHA-256 a response announces: RFC 3230 ``Digest: sha-256=<base64>`` (what the
+    service sends) or RFC 9530 ``Repr-Digest: sha-256=:<base64>:``; None if neither."""
+    for name in ("digest", "repr-digest"):
+        for item in headers.get(name, "").split(","):
+            algorithm, _, value = item.strip().partition("=")
+            if algorithm.lower() == "sha-256" and value:
+                try:
+                    return base64.b64decode(value.strip(":"), validate=True)
+                except (binascii.Error, ValueError):
+                    return b""  # announced but unreadable: matches nothing
+    return None
+
+
+def check_digest(response: httpx.Response, actual: bytes) -> None:
+    """Raise :class:`BodyDigestMismatch` when a complete (200) body's SHA-256 ``actual`` is
+    not the one its headers announce."""
+    expected = expected_digest(response.headers)
+    if response.status_code == 200 and expected is not None and expected != actual:
+        raise BodyDigestMismatch(
+            f"the body's SHA-256 is {base64.b64encode(actual).decode()}, the service announced "
+            f"{base64.b64encode(expected).decode()} (damaged in transfer)"
+        )
+
+
 def finish(call: Call[T], outcome: Outcome) -> T:
     """The result of ``call`` from its last outcome, or the exception it maps to."""
     where = f"{call.method} {call.path}"
+    if isinstance(outcome, BodyDigestMismatch):
+        raise DigestMismatch(f"{where}: {outcome}") from outcome
     if isinstance(outcome, NOT_SENT):
         raise ConnectionFailed(
             f"cannot reach the Tsunami2D service ({where}): "
@@ -185,11 +226,13 @@ def exchange(call: Call[T], options: Options) -> Program[T]:
 
 class Sink:
     """Where a download streams to: ``.<name>.part`` next to the target, renamed onto it when
-    the body is complete, removed if the transfer fails."""
+    the body is complete, removed if the transfer fails (or its checksum, ``sha256``, does
+    not match: :func:`check_digest` inside the ``with``)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.part = path.with_name(f".{path.name}.part")
+        self.sha256 = hashlib.sha256()
 
     def __enter__(self) -> Sink:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -198,6 +241,7 @@ class Sink:
 
     def write(self, chunk: bytes) -> None:
         self._fh.write(chunk)
+        self.sha256.update(chunk)
 
     def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         self._fh.close()

@@ -7,6 +7,7 @@ the only code here that does I/O.
 from __future__ import annotations
 
 import builtins
+import hashlib
 import os
 import time
 from collections.abc import Iterable
@@ -16,7 +17,17 @@ from typing import Any, TypeVar
 import httpx
 
 from . import _ops
-from ._core import Action, BaseClient, Call, Outcome, Program, Sink, Sleep, exchange
+from ._core import (
+    Action,
+    BaseClient,
+    Call,
+    Outcome,
+    Program,
+    Sink,
+    Sleep,
+    check_digest,
+    exchange,
+)
 from ._job import JobInfo
 from .results import Energy, Gauges, Plan, Runup, SweepTable, WallForces
 
@@ -118,10 +129,12 @@ class Client(BaseClient[httpx.BaseTransport]):
             try:
                 if action.save_to is None or not response.is_success:
                     response.read()
+                    check_digest(response, hashlib.sha256(response.content).digest())
                 else:
                     with Sink(action.save_to) as sink:
                         for chunk in response.iter_bytes():
                             sink.write(chunk)
+                        check_digest(response, sink.sha256.digest())
             finally:
                 response.close()
         except httpx.TransportError as exc:

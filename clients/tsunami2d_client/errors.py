@@ -233,6 +233,11 @@ class ConnectionFailed(Tsunami2DError):
     """The service could not be reached (after the retries)."""
 
 
+class DigestMismatch(Tsunami2DError):
+    """A response (a download) did not match the SHA-256 its ``Digest`` header announced,
+    after the retries; a download's partial file is removed."""
+
+
 _BY_STATUS: dict[int, type[APIError]] = {
     400: BadRequest,
     401: Unauthorized,

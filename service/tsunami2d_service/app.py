@@ -19,7 +19,7 @@ from .deps import Services
 from .jobs.executor import LocalExecutor
 from .jobs.scheduler import Scheduler
 from .jobs.store import JobStore
-from .middleware import RequestContext
+from .middleware import BodyTimeout, RequestContext
 from .routes import jobs, landing, processes, results
 from .settings import Settings
 
@@ -93,6 +93,8 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.state.key_owners = settings.key_owners()
     app.state.services = None
     problems.install(app)
+    # Added first, so inside RequestContext: its 408 is raised into the app's handlers.
+    app.add_middleware(BodyTimeout, timeout=settings.body_timeout)
     app.add_middleware(RequestContext)
     for module in (landing, processes, jobs, results):
         app.include_router(module.router)

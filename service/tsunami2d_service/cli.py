@@ -43,6 +43,7 @@ def serve(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from .app import create_app
+    from .server import uvicorn_config
     from .settings import Settings
 
     overrides: dict[str, Any] = {}
@@ -61,7 +62,10 @@ def serve(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level=args.log_level)
+    config = uvicorn_config(
+        create_app(settings), settings, host=args.host, port=args.port, log_level=args.log_level
+    )
+    uvicorn.Server(config).run()
     return 0
 
 

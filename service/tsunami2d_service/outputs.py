@@ -10,7 +10,8 @@ client sends ever becomes part of a path)::
     wall-forces-series.json   per structure: the time series of fx, fy, normal, tangential, M
     gauges.json               stations, maxima and the elevation time series
     energy.json               the energy budget and its balance error
-    manifest.json             written last: the outputs present; its presence = complete
+    manifest.json             written last: the outputs present and the size and SHA-256 of
+                              every other file (``files``); its presence = complete
 
 Every JSON file is written to a temporary name and renamed (:func:`write_json_atomic`), so a
 reader sees either nothing or the whole file. All numbers are SI (per unit width where 2-D);
@@ -19,13 +20,17 @@ NaN (nothing recorded) is written as ``null``.
 
 from __future__ import annotations
 
+import base64
 import csv
+import hashlib
 import io
 import json
 import math
 import os
 import shutil
 import tempfile
+import threading
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
@@ -267,11 +272,117 @@ def write_outputs(job_dir: Path, engine_summary: dict[str, Any] | None = None) -
         write_json_atomic(job_dir / OUTPUT_FILES["energy"], energy)
         outputs.append("energy")
     outputs.extend(ALWAYS)
-    write_json_atomic(
-        job_dir / MANIFEST,
+    write_manifest(
+        job_dir,
         {"outputs": outputs, "engine_version": result.engine_version, "status": result.status},
     )
     return outputs
+
+
+# -- integrity: a SHA-256 per file, recorded in the manifest, verified when served -----------------
+
+_CHUNK = 1 << 20
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def write_manifest(job_dir: Path, doc: dict[str, Any]) -> None:
+    """Write ``doc`` as the manifest of ``job_dir``, with ``files``: the size and SHA-256 of
+    every other (non-hidden) file there, so that whoever serves them can tell a damaged one."""
+    files = {}
+    for p in sorted(job_dir.iterdir()):
+        if p.is_file() and p.name != MANIFEST and not p.name.startswith("."):
+            files[p.name] = {"size": p.stat().st_size, "sha256": sha256_file(p)}
+    write_json_atomic(job_dir / MANIFEST, {**doc, "files": files})
+
+
+class Damaged(Exception):
+    """A stored file that is not what its manifest recorded (its reason is the message)."""
+
+
+def recorded_files(job_dir: Path) -> dict[str, dict[str, Any]] | None:
+    """The ``files`` of the manifest (name -> size, sha256), or None when the directory has
+    no manifest or one written before checksums were recorded (nothing to verify against).
+    Raises :class:`Damaged` when the manifest is there but unreadable."""
+    try:
+        manifest = read_json(job_dir / MANIFEST)
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError):
+        raise Damaged(f"{MANIFEST} cannot be read") from None
+    files = manifest.get("files") if isinstance(manifest, dict) else None
+    if files is None:
+        return None
+    if not isinstance(files, dict):
+        raise Damaged(f"{MANIFEST} has the wrong shape")
+    return files
+
+
+class DigestCache:
+    """SHA-256 of served files, computed at most once per process per file version.
+
+    A file's version is ``(device, inode, size, mtime_ns)``: a rewrite (new inode, or new
+    mtime) or a truncation is hashed again, a file seen before is not, so a multi-GB HDF5
+    file is read once for its checksum, not on every download. What this does not see is a
+    change in place that keeps size and mtime (bit rot): that is only found after a restart.
+    """
+
+    def __init__(self, max_entries: int = 4096) -> None:
+        self._known: OrderedDict[tuple[int, int, int, int], str] = OrderedDict()
+        self._lock = threading.Lock()
+        self.max_entries = max_entries
+        self.hashed = 0  # files hashed (not answered from the cache): for tests and health
+
+    def digest(self, path: Path) -> str:
+        """The SHA-256 (hex) of ``path`` as it is now."""
+        st = path.stat()
+        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+        with self._lock:
+            known = self._known.get(key)
+            if known is not None:
+                self._known.move_to_end(key)
+                return known
+        value = sha256_file(path)
+        with self._lock:
+            self.hashed += 1
+            self._known[key] = value
+            while len(self._known) > self.max_entries:
+                self._known.popitem(last=False)
+        return value
+
+    def verify(self, path: Path, recorded: dict[str, Any] | None) -> str:
+        """The SHA-256 of ``path``, checked against its manifest entry (if there is one):
+        :class:`Damaged` when the size or the checksum differ."""
+        if recorded is not None:
+            size = path.stat().st_size
+            if size != recorded.get("size"):  # truncated or grown: no need to hash it
+                raise Damaged(f"{path.name} is {size} bytes, {recorded.get('size')} recorded")
+        value = self.digest(path)
+        if recorded is not None and value != recorded.get("sha256"):
+            raise Damaged(f"{path.name} does not match its recorded SHA-256")
+        return value
+
+
+#: The process's cache of verified files (the API process serves every result).
+DIGESTS = DigestCache()
+
+
+def digest_headers(hex_digest: str) -> dict[str, str]:
+    """``ETag`` (the SHA-256, hex, strong) and RFC 3230 ``Digest: sha-256=<base64>``."""
+    b64 = base64.b64encode(bytes.fromhex(hex_digest)).decode()
+    return {"ETag": f'"{hex_digest}"', "Digest": f"sha-256={b64}"}
+
+
+def body_digest_headers(body: bytes) -> dict[str, str]:
+    """:func:`digest_headers` of a response body made in memory (CSV, merged JSON)."""
+    return digest_headers(hashlib.sha256(body).hexdigest())
 
 
 def complete_outputs(job_dir: Path) -> list[str] | None:

@@ -36,6 +36,7 @@ NO_SUCH_OUTPUT = "/problems/no-such-output"
 RESULT_DAMAGED = "/problems/result-damaged"
 UNSUPPORTED_MEDIA_TYPE = "/problems/unsupported-media-type"
 INTERNAL_ERROR = "/problems/internal-error"
+REQUEST_TIMEOUT = "/problems/request-timeout"
 
 
 class Problem(Exception):

@@ -51,6 +51,24 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(
         16 * 1024 * 1024, ge=1024, description="Largest request body accepted, bytes."
     )
+    header_timeout: float = Field(
+        10.0,
+        gt=0,
+        description="Seconds a connection may take to send a request's head (request line and "
+        "headers) before the server closes it.",
+    )
+    body_timeout: float = Field(
+        20.0,
+        gt=0,
+        description="Seconds a request's whole body may take to arrive (408 and the "
+        "connection closed after that).",
+    )
+    keep_alive_timeout: float = Field(
+        5.0, gt=0, description="Seconds an idle kept-alive connection stays open."
+    )
+    max_header_bytes: int = Field(
+        16 * 1024, ge=1024, description="Largest request head (request line and headers), bytes."
+    )
     max_queued_jobs_per_client: int = Field(
         20, ge=1, description="Unfinished (accepted + running) jobs one client may have."
     )

@@ -254,9 +254,11 @@ def submit(
 
 
 def _reuse(services: Services, scene_hash: str, common: dict[str, Any]) -> Job | None:
-    """A new successful job sharing the files of an identical finished one, or None."""
+    """A new successful job sharing the files of an identical finished one of the same owner,
+    or None. Only the owner's own: reusing another key's result would tell this key (by
+    ``reusedResult``, and by the instant answer) that someone else ran the same scene."""
     store, scheduler = services.store, services.scheduler
-    previous = store.reusable(scene_hash)
+    previous = store.reusable(scene_hash, common["owner"])
     if previous is None:
         return None
     source = scheduler.job_dir(previous.id)

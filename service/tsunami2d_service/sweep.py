@@ -44,12 +44,12 @@ from pydantic import BaseModel
 from .cost import size_text
 from .jobs.store import UNFINISHED, IdempotencyConflict, Job, JobStore, QueueFull
 from .outputs import (
-    MANIFEST,
     complete_outputs,
     link_results,
     read_json,
     remove_results,
     write_json_atomic,
+    write_manifest,
 )
 from .problems import INVALID_REQUEST, SCENE_OVER_LIMIT, Problem, too_many_jobs
 from .scenes import Admitted, canonical_json, invalid_scene, limited_estimate, scene_hash
@@ -521,7 +521,7 @@ def submit_sweep(
                 "params": params,
                 "message": f"queued (sweep point {index + 1} of {grid.size})",
             }
-            reused = _reuse(store, scheduler, adm) if settings.reuse_results else None
+            reused = _reuse(store, scheduler, adm, owner) if settings.reuse_results else None
             if reused is not None:
                 source_id, outputs = reused
                 target = scheduler.job_dir(child_id)
@@ -608,8 +608,11 @@ def _check_quota(total: int, settings: Any) -> None:
         )
 
 
-def _reuse(store: JobStore, scheduler: Any, adm: Admitted) -> tuple[str, list[str]] | None:
-    previous = store.reusable(adm.scene_hash)
+def _reuse(
+    store: JobStore, scheduler: Any, adm: Admitted, owner: str
+) -> tuple[str, list[str]] | None:
+    # Only the owner's own results (see submission._reuse).
+    previous = store.reusable(adm.scene_hash, owner)
     if previous is None:
         return None
     outputs = complete_outputs(scheduler.job_dir(previous.id))
@@ -700,7 +703,7 @@ def settle(store: JobStore, sweep: Job, jobs_dir: Path) -> bool:
     outputs = ["sweep"]
     if _plot(table, sweep_dir / PLOT_FILE):
         outputs.append("sweep-plot")
-    write_json_atomic(sweep_dir / MANIFEST, {"outputs": outputs, "sweep": True})
+    write_manifest(sweep_dir, {"outputs": outputs, "sweep": True})
     summary = (
         f"{counts['successful']} of {n} points successful, {counts['failed']} failed, "
         f"{counts['dismissed']} dismissed"

@@ -85,6 +85,12 @@ def status_info(request: Request, job: Job) -> dict[str, Any]:
         doc["exception"] = failure(job)
     if job.reused_from is not None:
         doc["reusedResult"] = True
+    if job.damage:  # stored outputs that failed their checksum (or went missing) when served
+        doc["resultDamaged"] = [
+            {"output": output, "file": d.get("file"), "detail": d.get("why"),
+             "detected": rfc3339(d.get("detected"))}
+            for output, d in sorted(job.damage.items())
+        ]  # fmt: skip
     if job.estimate is not None:
         doc["estimate"] = job.estimate
     if job.attempt > 1 and job.process_id == PROCESS_ID:

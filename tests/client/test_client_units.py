@@ -172,6 +172,44 @@ async def test_download_streams_and_retries_a_broken_transfer(
         await mode.close(client)
 
 
+@pytest.mark.anyio
+async def test_downloads_and_documents_are_checked_against_their_digest(
+    mode: Mode, sleeps: list[float], tmp_path: pathlib.Path
+) -> None:
+    import base64
+    import hashlib
+
+    body = bytes(range(256)) * 100
+    good = "sha-256=" + base64.b64encode(hashlib.sha256(body).digest()).decode()
+    bad = "sha-256=" + base64.b64encode(hashlib.sha256(b"other").digest()).decode()
+    announced = {"digest": bad}
+    info = {"jobID": JOB, "status": "successful", "progress": 100}
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        if request.url.path.endswith("/results/hdf5"):
+            return httpx.Response(200, content=body, headers={"Digest": announced["digest"]})
+        text = json.dumps(info).encode()
+        digest = "sha-256=" + base64.b64encode(hashlib.sha256(text).digest()).decode()
+        if request.url.path.endswith("/results"):
+            digest = bad
+        return httpx.Response(200, content=text, headers={"Digest": digest})
+
+    client = mode.client(handler=handler)
+    try:
+        job = await mode(client.jobs.get, JOB)  # a document whose digest matches
+        target = tmp_path / "r.h5"
+        with pytest.raises(t2c.DigestMismatch, match="damaged in transfer"):
+            await mode(job.download, target)
+        assert list(tmp_path.iterdir()) == []  # neither the file nor its .part
+        assert len(sleeps) == 2  # retried like a broken transfer first
+        with pytest.raises(t2c.DigestMismatch):
+            await mode(job.outputs)  # a JSON document is checked too
+        announced["digest"] = good
+        assert await mode(job.download, target) == target and target.read_bytes() == body
+    finally:
+        await mode.close(client)
+
+
 def test_scene_file_histories_are_sent_inline() -> None:
     """A scene file naming a CSV history (examples/earthquake_reservoir.json) is loaded with
     the table inline: the service refuses file paths in requests. The CSV has a header line

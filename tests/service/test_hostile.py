@@ -437,6 +437,7 @@ def test_api_keys_that_name_no_key_are_refused(
         raise AssertionError("the server started")
 
     monkeypatch.setattr(uvicorn, "run", never)
+    monkeypatch.setattr(uvicorn.Server, "run", never)
     assert cli.main(["--data-dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "TSUNAMI2D_API_KEYS" in err and "names no key" in err and "Traceback" not in err

@@ -143,14 +143,14 @@ async def test_a_streamed_result_stays_leased_until_its_last_byte(tmp_path: path
     pass meanwhile leaves the job; and a job being deleted answers 404, not a missing file."""
     from types import SimpleNamespace
 
-    from tsunami2d_service.routes.results import _serving
+    from tsunami2d_service.routes.results import Stored, _serving
 
     leases = Leases()
     services: Any = SimpleNamespace(scheduler=SimpleNamespace(leases=leases))
     path = tmp_path / "result.h5"
     path.write_bytes(b"x" * 100)
     with _serving(services, "job") as lease:
-        response = lease.file(path, "application/x-hdf5")
+        response = lease.file(Stored(path, "0" * 64), "application/x-hdf5")
     seen: list[dict[str, int]] = []
 
     async def send(message: Any) -> None:

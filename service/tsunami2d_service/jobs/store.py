@@ -71,6 +71,7 @@ _ADDED_COLUMNS = {
     "params": "TEXT",
     "client": "TEXT",
     "overrides": "TEXT",
+    "damage": "TEXT",
 }
 _ADDED_INDEXES = "CREATE INDEX IF NOT EXISTS jobs_parent ON jobs(parent, point);"
 #: The process whose rows the scheduler runs; other processes' rows (sweeps) are settled from
@@ -109,11 +110,13 @@ class Job:
     # A sweep point's [keys, value] pairs on its sweep's base scene (``scene`` is then empty;
     # tsunami2d_service.sweep.job_scene rebuilds it); None: ``scene`` is the whole scene.
     overrides: list[Any] | None = None
+    # Stored outputs found damaged when served: output id -> {file, why, detected (POSIX s)}.
+    damage: dict[str, Any] | None = None
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> Job:
         d = dict(row)
-        for key in ("error", "estimate", "outputs", "params", "overrides"):
+        for key in ("error", "estimate", "outputs", "params", "overrides", "damage"):
             d[key] = json.loads(d[key]) if d[key] is not None else None
         return cls(**d)
 
@@ -255,14 +258,15 @@ class JobStore:
             out[row[0]] = int(row[1])
         return out
 
-    def reusable(self, scene_hash: str) -> Job | None:
-        """The latest successful job of an identical scene (same hash), if any."""
+    def reusable(self, scene_hash: str, owner: str) -> Job | None:
+        """The latest successful, undamaged job of an identical scene (same hash) of the same
+        owner, if any: another owner's would tell that someone else ran this scene."""
         row = (
             self._db()
             .execute(
-                "SELECT * FROM jobs WHERE scene_hash = ? AND status = 'successful' "
-                "ORDER BY finished DESC LIMIT 1",
-                (scene_hash,),
+                "SELECT * FROM jobs WHERE scene_hash = ? AND owner = ? AND status = 'successful' "
+                "AND damage IS NULL ORDER BY finished DESC LIMIT 1",
+                (scene_hash, owner),
             )
             .fetchone()
         )
@@ -537,6 +541,16 @@ class JobStore:
         job = self.get(job_id)
         assert job is not None
         return job, before
+
+    def mark_damaged(self, job_id: str, output: str, file: str, why: str) -> None:
+        """Record that a stored output of the job was found damaged (kept until the job goes;
+        a damaged job is never the source of a reused result)."""
+        entry = json.dumps({"file": file, "why": why, "detected": time.time()})
+        self._db().execute(
+            "UPDATE jobs SET damage = json_set(COALESCE(damage, '{}'), '$.' || json_quote(?), "
+            "json(?)), updated = ? WHERE id = ?",
+            (output, entry, time.time(), job_id),
+        )
 
     def set_message(self, job_id: str, message: str) -> None:
         self._db().execute(

@@ -16,7 +16,7 @@ import logging
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, NamedTuple
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, Response
@@ -25,11 +25,17 @@ from starlette.types import Receive, Scope, Send
 from ..deps import OwnerDep, ServicesDep
 from ..jobs.store import Job
 from ..outputs import (
+    DIGESTS,
+    MANIFEST,
     OUTPUT_FILES,
     RESULT_FILE,
     SERIES_FILES,
+    Damaged,
+    body_digest_headers,
+    digest_headers,
     gauges_csv,
     read_json,
+    recorded_files,
     runup_csv,
     wall_forces_csv,
 )
@@ -67,10 +73,24 @@ class _Lease:
     def release(self) -> None:
         self.leases.release(self.job_id)
 
-    def file(self, path: Path, media_type: str, filename: str | None = None) -> FileResponse:
-        """A file response that releases the lease when it is done (sent or broken off)."""
+    def file(self, stored: Stored, media_type: str, filename: str | None = None) -> FileResponse:
+        """A file response, with the file's checksum as ETag and Digest, that releases the
+        lease when it is done (sent or broken off)."""
         self.handed = True
-        return _LeasedFile(self, path, media_type=media_type, filename=filename)
+        return _LeasedFile(
+            self,
+            stored.path,
+            media_type=media_type,
+            filename=filename,
+            headers=digest_headers(stored.sha256),
+        )
+
+
+class Stored(NamedTuple):
+    """A stored file that matched its manifest, and its SHA-256 (hex)."""
+
+    path: Path
+    sha256: str
 
 
 class _LeasedFile(FileResponse):
@@ -117,9 +137,36 @@ def _finished(services: ServicesDep, owner: str, job_id: str, allow_failed: bool
     return job
 
 
-def _file(services: ServicesDep, job: Job, output: str, name: str | None = None) -> Path:
-    """The file of ``output`` (or its companion ``name``), which must be there: 404 if the
-    scene did not record the output, 500 result-damaged if it did and the file is gone."""
+def _damaged(services: ServicesDep, job: Job, output: str, name: str, why: str) -> Problem:
+    """Log and record (on the job's row) a damaged output; the 500 to answer with."""
+    log.error("job %s: output %r is damaged: %s", job.id, output, why)
+    services.store.mark_damaged(job.id, output, name, why)
+    return result_damaged(job.id, output, why)
+
+
+def _verify(services: ServicesDep, job: Job, output: str, path: Path) -> Stored:
+    """``path`` checked against the size and SHA-256 its manifest recorded (a directory
+    without them, e.g. a failed job's partial file, is only hashed): 500 result-damaged, and
+    the job marked so, when it does not match. The hash is cached per file version
+    (:class:`~tsunami2d_service.outputs.DigestCache`)."""
+    try:
+        recorded = recorded_files(path.parent)
+        entry = None
+        if recorded is not None:
+            entry = recorded.get(path.name)
+            if entry is None:
+                raise Damaged(f"{path.name} is not in {MANIFEST}")
+        return Stored(path, DIGESTS.verify(path, entry))
+    except FileNotFoundError:  # gone since the caller looked
+        raise _damaged(services, job, output, path.name, f"{path.name} is missing") from None
+    except Damaged as exc:
+        raise _damaged(services, job, output, path.name, str(exc)) from None
+
+
+def _file(services: ServicesDep, job: Job, output: str, name: str | None = None) -> Stored:
+    """The verified file of ``output`` (or its companion ``name``), which must be there: 404
+    if the scene did not record the output, 500 result-damaged if it did and the file is gone
+    or does not match its manifest."""
     if job.outputs is not None and output not in job.outputs:
         raise Problem(
             404,
@@ -134,13 +181,18 @@ def _file(services: ServicesDep, job: Job, output: str, name: str | None = None)
             raise Problem(
                 404, "No such output", f"job {job.id} has no {output!r} output", type=NO_SUCH_OUTPUT
             )
-        log.error("job %s: %s of output %r is missing", job.id, path, output)
-        raise result_damaged(job.id, output, f"{path.name} is missing")
-    return path
+        raise _damaged(services, job, output, path.name, f"{path.name} is missing")
+    return _verify(services, job, output, path)
 
 
-def _json_file(lease: _Lease, path: Path) -> FileResponse:
-    return lease.file(path, JSON)
+def _json_file(lease: _Lease, stored: Stored) -> FileResponse:
+    return lease.file(stored, JSON)
+
+
+def _made(response: Response) -> Response:
+    """A response made in memory (CSV, merged JSON) with the ETag and Digest of its body."""
+    response.headers.update(body_digest_headers(bytes(response.body)))
+    return response
 
 
 def _load(job: Job, output: str, path: Path) -> Any:
@@ -203,10 +255,10 @@ def runup(
 ) -> Response:
     with _serving(services, jobID) as lease:
         job = _finished(services, owner, jobID)
-        path = _file(services, job, "runup")
+        stored = _file(services, job, "runup")
         if format == "csv":
-            return Response(_converted(job, "runup", path, runup_csv), media_type=CSV)
-        return _json_file(lease, path)
+            return _made(Response(_converted(job, "runup", stored.path, runup_csv), media_type=CSV))
+        return _json_file(lease, stored)
 
 
 @router.get(
@@ -223,14 +275,16 @@ def wall_forces(
     with _serving(services, jobID) as lease:
         job = _finished(services, owner, jobID)
         if format == "csv":
-            series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
-            return Response(
-                _converted(job, "wall-forces", series_path, wall_forces_csv), media_type=CSV
+            series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"]).path
+            return _made(
+                Response(
+                    _converted(job, "wall-forces", series_path, wall_forces_csv), media_type=CSV
+                )
             )
-        path = _file(services, job, "wall-forces")
+        stored = _file(services, job, "wall-forces")
         if not series:
-            return _json_file(lease, path)
-        series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"])
+            return _json_file(lease, stored)
+        series_path = _file(services, job, "wall-forces", SERIES_FILES["wall-forces"]).path
         ts = _converted(job, "wall-forces", series_path, lambda d: dict(d["structures"]))
 
         def with_series(doc: Any) -> Any:
@@ -238,7 +292,8 @@ def wall_forces(
                 entry["series"] = ts.get(name)
             return doc
 
-        return JSONResponse(_converted(job, "wall-forces", path, with_series), media_type=JSON)
+        doc = _converted(job, "wall-forces", stored.path, with_series)
+        return _made(JSONResponse(doc, media_type=JSON))
 
 
 @router.get(
@@ -253,10 +308,12 @@ def gauges(
 ) -> Response:
     with _serving(services, jobID) as lease:
         job = _finished(services, owner, jobID)
-        path = _file(services, job, "gauges")
+        stored = _file(services, job, "gauges")
         if format == "csv":
-            return Response(_converted(job, "gauges", path, gauges_csv), media_type=CSV)
-        return _json_file(lease, path)
+            return _made(
+                Response(_converted(job, "gauges", stored.path, gauges_csv), media_type=CSV)
+            )
+        return _json_file(lease, stored)
 
 
 @router.get("/jobs/{jobID}/results/energy", summary="Energy budget time series")
@@ -300,15 +357,15 @@ def hdf5(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
                 doc = failure(job)
                 return JSONResponse(doc, status_code=500, media_type=PROBLEM_JSON)
             if job.outputs is not None and "hdf5" in job.outputs:  # there when it finished
-                log.error("job %s: %s is missing", job.id, path)
-                raise result_damaged(job.id, "hdf5", f"{RESULT_FILE} is missing")
+                raise _damaged(services, job, "hdf5", RESULT_FILE, f"{RESULT_FILE} is missing")
             raise Problem(
                 404, "No such output", f"job {job.id} has no HDF5 file", type=NO_SUCH_OUTPUT
             )
-        return lease.file(path, "application/x-hdf5", filename=f"{job.id}.h5")
+        stored = _verify(services, job, "hdf5", path)
+        return lease.file(stored, "application/x-hdf5", filename=f"{job.id}.h5")
 
 
-def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> tuple[Job, Path]:
+def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> tuple[Job, Stored]:
     job = _finished(services, owner, job_id)
     if job.process_id != SWEEP_PROCESS_ID or output not in (job.outputs or []):
         raise Problem(
@@ -332,10 +389,10 @@ def sweep_table(
     format: Format = "json",
 ) -> Response:
     with _serving(services, jobID) as lease:
-        job, path = _sweep_file(services, owner, jobID, "sweep")
+        job, stored = _sweep_file(services, owner, jobID, "sweep")
         if format == "csv":
-            return Response(_converted(job, "sweep", path, sweep_csv), media_type=CSV)
-        return _json_file(lease, path)
+            return _made(Response(_converted(job, "sweep", stored.path, sweep_csv), media_type=CSV))
+        return _json_file(lease, stored)
 
 
 @router.get(
@@ -346,5 +403,5 @@ def sweep_table(
 )
 def sweep_plot(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
     with _serving(services, jobID) as lease:
-        _, path = _sweep_file(services, owner, jobID, "sweep-plot")
-        return lease.file(path, "image/png")
+        _, stored = _sweep_file(services, owner, jobID, "sweep-plot")
+        return lease.file(stored, "image/png")
