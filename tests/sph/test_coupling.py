@@ -7,6 +7,7 @@ elements) and the SphModel around the disc, as `tsunami2d.run.sph_solids` does f
 from __future__ import annotations
 
 import copy
+import math
 import pathlib
 from typing import Any
 
@@ -111,6 +112,24 @@ def rock_in_tank(dp: float = 0.02, radius: float = 0.05) -> dict[str, Any]:
         "outputs": {"sample_interval": 0.02, "walls": [{"element": "left"}],
                     "gauges": {"x": [0.1]}, "frames": {"interval": 0.05, "velocity": True}},
     }  # fmt: skip
+
+
+def test_the_bed_carries_the_water_and_the_rock_once_it_lands(tmp_path: pathlib.Path) -> None:
+    """Reference: statics. The rock of rock_in_tank falls in and comes to lie on the bed;
+    the bed's vertical load, averaged over 0.7-1.0 s (the water still sloshes by ~5 %), is
+    the weight of the water and the rock within 2 % (measured 1.0006): the water's pressure
+    on the bed's wall particles plus the rock's contact force, which the disc model sums at
+    its own steps (SphWallRecorder with solids). The water's alone would carry the water's
+    weight and the rock's buoyancy only, 0.935 of it."""
+    sc = rock_in_tank()
+    sc["run"]["duration"] = 1.0
+    sc["outputs"]["walls"] = [{"element": "bed"}]
+    tsunami2d.simulate(sc, tmp_path / "bed.h5")
+    w = tsunami2d.open_result(tmp_path / "bed.h5").walls["bed"]
+    weight = (1000.0 * 0.6 * 0.3 + 2650.0 * math.pi * 0.05**2) * G
+    late = w.time >= 0.7
+    assert float(np.mean(-w.force[late, 1])) == pytest.approx(weight, rel=0.02)
+    assert w.peaks.normal.max() > 5 * weight  # the rock's landing, at a step
 
 
 def test_the_estimate_counts_the_solid_discs_and_their_steps() -> None:

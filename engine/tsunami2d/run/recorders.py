@@ -219,6 +219,7 @@ class WallRecorder:
             else np.array([s.x.mean(), s.y.mean()])
         )
         e = s.model.element_names.index(spec.element)
+        self.stepper = s
         self._setup(spec, e, s.corners[e], target, s.model.thickness,
                     float(s.model.element_unit_weight[e]), s.model.gravity, writer)  # fmt: skip
         self._arm(s)

@@ -169,8 +169,12 @@ class SphWallRecorder(WallRecorder):
     interval (the compiled step loop adds them: SphModel.track_quad)."""
 
     def __init__(self, spec: Any, m: SphModel, setup: SphWaterSetup, si: Scene,
-                 writer: ResultWriter | None) -> None:  # fmt: skip
+                 writer: ResultWriter | None, solids: Solids | None = None) -> None:  # fmt: skip
+        """With ``solids``, the solid discs' contact loads on the element (the disc model sums
+        them at every one of its steps, as for disc water) are added to the water's."""
         e = setup.element_names.index(spec.element)
+        # the disc model's own recorder of this element, writing nothing: its rows are added
+        self.solid = None if solids is None else WallRecorder(spec, solids.stepper, None)
         g = scene_gravity(si)
         unit_weight = density(si.materials[si.elements[e].material], g) * g
         target = np.array([m.fx.mean(), m.fy.mean()])
@@ -191,6 +195,25 @@ class SphWallRecorder(WallRecorder):
         push = -(fx * n[0] + fy * n[1])
         return Fx, Fy, M, np.histogram(m.wy[k], bins=self.edges, weights=push)[0]
 
+    def _add_solids(self, t: float, Fx: float, Fy: float, M: float, p: np.ndarray,
+                    peaks: tuple[float, ...]) -> tuple[Any, ...]:  # fmt: skip
+        """The water's row plus the solid discs' (their interval mean). A peak is the sum of
+        the water's and the discs' peaks, each at its own step: an upper bound of the peak of
+        the sum (they are summed at different step rates), the water's time kept unless the
+        discs' peak is the larger."""
+        r = self.solid
+        assert r is not None
+        r.sample(r.stepper, t, 0)
+        (sx, sy), sm, sp, pk = r.f[-1], r.m[-1], r.p[-1], r.peaks[-1]
+        tn = peaks[0] if peaks[1] >= pk[1] else pk[0]
+        tx = peaks[3] if abs(peaks[4]) >= abs(pk[4]) else pk[3]
+        tm = peaks[5] if abs(peaks[6]) >= abs(pk[6]) else pk[5]
+        both = (tn, peaks[1] + max(pk[1], 0.0), peaks[2] + pk[2], tx, peaks[4] + pk[4], tm,
+                peaks[6] + pk[6])  # fmt: skip
+        if pk[1] > 0 and (math.isnan(self.first_load) or r.first_load < self.first_load):
+            self.first_load = r.first_load
+        return Fx + sx, Fy + sy, M + sm, p + sp, both
+
     def sample(self, s: Any, t: float, step: int) -> None:
         m: SphModel = s
         a = m.tacc[self.slot]
@@ -208,6 +231,8 @@ class SphWallRecorder(WallRecorder):
             n = self.normal
             peaks = (t, -(Fx * n[0] + Fy * n[1]), M, t, Fx, t, M)
         m.clear_tracked(self.slot)
+        if self.solid is not None:
+            Fx, Fy, M, p, peaks = self._add_solids(t, Fx, Fy, M, p, peaks)
         wet = _near(m, _corners(m, self.setup), np.array([self.e]), np.ones(m.n_fluid, bool))
         if wet.size:
             self.max_depth = max(self.max_depth, float(m.fy[wet].max()) + 0.5 * m.params.dp
@@ -409,7 +434,7 @@ def _recorders(
     if o.gauges is not None:
         recs["gauges"] = SphGaugeRecorder(o.gauges, m, setup, setup.still_water_level, writer)
     for w in o.walls:
-        recs[f"walls/{w.element}"] = SphWallRecorder(w, m, setup, si, writer)
+        recs[f"walls/{w.element}"] = SphWallRecorder(w, m, setup, si, writer, solids)
     if o.energy:
         recs["energy"] = SphEnergyRecorder(m, si.thickness, writer)
     frames: list[Any] = []
