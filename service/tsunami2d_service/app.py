@@ -14,7 +14,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
-from . import __version__, problems
+from . import __version__, problems, schemas
 from .deps import Services
 from .jobs.executor import LocalExecutor
 from .jobs.scheduler import Scheduler
@@ -83,7 +83,8 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app = FastAPI(
         title="Tsunami2D job service",
         version=__version__,
-        description="OGC API - Processes 1.0 (Part 1: Core) with one process, `tsunami2d`. "
+        description="OGC API - Processes 1.0 (Part 1: Core) with two processes, `tsunami2d` "
+        "and `tsunami2d-sweep`. Every error is `application/problem+json` (RFC 9457). "
         "See docs/service.md.",
         lifespan=lifespan,
         docs_url="/docs",
@@ -93,6 +94,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.state.key_owners = settings.key_owners()
     app.state.services = None
     problems.install(app)
+    schemas.install(app)
     # Added first, so inside RequestContext: its 408 is raised into the app's handlers.
     app.add_middleware(BodyTimeout, timeout=settings.body_timeout)
     app.add_middleware(RequestContext)

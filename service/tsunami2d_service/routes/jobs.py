@@ -11,6 +11,7 @@ from ..deps import OwnerDep, ServicesDep
 from ..jobs.store import Job
 from ..outputs import remove_results
 from ..problems import no_such_job
+from ..schemas import JobList, StatusInfo, responses
 from ..sweep import SWEEP_PROCESS_ID
 from ..views import link, status_info
 
@@ -41,7 +42,12 @@ def find_job(services: ServicesDep, owner: str, job_id: str) -> Job:
     return job
 
 
-@router.get("/jobs", summary="Your jobs, newest first")
+@router.get(
+    "/jobs",
+    summary="Your jobs, newest first",
+    response_model=None,
+    responses=responses(401, 422, 503, ok=JobList),
+)
 def list_jobs(
     request: Request,
     services: ServicesDep,
@@ -66,7 +72,12 @@ def list_jobs(
     }
 
 
-@router.get("/jobs/{jobID}", summary="Status of a job")
+@router.get(
+    "/jobs/{jobID}",
+    summary="Status of a job",
+    response_model=None,
+    responses=responses(401, 404, 503, ok=StatusInfo),
+)
 def get_job(
     jobID: str,
     request: Request,
@@ -76,7 +87,12 @@ def get_job(
     return status_info(request, find_job(services, owner, jobID))
 
 
-@router.delete("/jobs/{jobID}", summary="Dismiss a job (cancel it, delete its results)")
+@router.delete(
+    "/jobs/{jobID}",
+    summary="Dismiss a job (cancel it, delete its results)",
+    response_model=None,
+    responses=responses(401, 404, 503, ok=StatusInfo, description="the job, dismissed"),
+)
 def dismiss_job(
     jobID: str,
     request: Request,

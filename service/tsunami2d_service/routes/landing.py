@@ -10,21 +10,30 @@ from fastapi.responses import JSONResponse
 
 from .. import __version__
 from ..deps import DetailsDep, OwnerDep, ServicesDep
+from ..schemas import Conformance, Health, Landing, responses
 from ..views import JSON, OGC_REL, link
 
 router = APIRouter()
 
+#: Not ``.../conf/oas30``: that class is for an OpenAPI 3.0 definition, and this service's
+#: document is OpenAPI 3.1 (FastAPI's); OGC API - Processes 1.0 has no 3.1 class
+#: (docs/service.md, "The OpenAPI document").
 CONFORMANCE = [
     "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/core",
     "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/ogc-process-description",
     "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/json",
-    "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/oas30",
     "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/job-list",
     "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/dismiss",
 ]
 
 
-@router.get("/", tags=["Capabilities"], summary="Landing page (open)")
+@router.get(
+    "/",
+    tags=["Capabilities"],
+    summary="Landing page (open)",
+    response_model=None,
+    responses=responses(ok=Landing),
+)
 def landing(request: Request) -> dict[str, Any]:
     return {
         "title": "Tsunami2D job service",
@@ -38,7 +47,7 @@ def landing(request: Request) -> dict[str, Any]:
                 "/openapi.json",
                 "service-desc",
                 "the API definition",
-                "application/vnd.oai.openapi+json;version=3.0",
+                "application/vnd.oai.openapi+json;version=3.1",
             ),
             link(request, "/docs", "service-doc", "the API documentation", "text/html"),
             link(request, "/conformance", OGC_REL + "conformance", "conformance classes"),
@@ -49,16 +58,32 @@ def landing(request: Request) -> dict[str, Any]:
     }
 
 
-@router.get("/conformance", tags=["Capabilities"], summary="Conformance classes")
+@router.get(
+    "/conformance",
+    tags=["Capabilities"],
+    summary="Conformance classes",
+    response_model=None,
+    responses=responses(401, ok=Conformance),
+)
 def conformance(_owner: OwnerDep) -> dict[str, Any]:
     return {"conformsTo": CONFORMANCE}
+
+
+_HEALTH_RESPONSES = responses(503, ok=Health, description="all workers are up")
+# 503 is also the health document itself, when not all workers are up.
+_HEALTH_RESPONSES[503]["description"] = (
+    "workers not (all) alive (the health document), or the service is starting or stopping "
+    "(a problem)"
+)
+_HEALTH_RESPONSES[503]["content"][JSON] = _HEALTH_RESPONSES[200]["content"][JSON]
 
 
 @router.get(
     "/health",
     tags=["Capabilities"],
     summary="Health (open)",
-    responses={503: {"description": "workers not (all) alive"}},
+    response_model=None,
+    responses=_HEALTH_RESPONSES,
 )
 def health(services: ServicesDep, details: DetailsDep) -> JSONResponse:
     s = services

@@ -11,6 +11,7 @@ from fastapi.responses import JSONResponse
 
 from ..deps import OwnerDep, ServicesDep
 from ..problems import REQUEST_TOO_LARGE, UNSUPPORTED_MEDIA_TYPE, Problem, no_such_process
+from ..schemas import ProcessDescription, ProcessList, StatusInfo, responses
 from ..submission import submit
 from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID
 from ..views import JSON, OGC_REL, PROCESS_ID, base_url, link, status_info
@@ -123,7 +124,12 @@ def _check(process_id: str) -> None:
         raise no_such_process(process_id)
 
 
-@router.get("/processes", summary="The processes offered")
+@router.get(
+    "/processes",
+    summary="The processes offered",
+    response_model=None,
+    responses=responses(401, ok=ProcessList),
+)
 def processes(request: Request, _owner: OwnerDep) -> dict[str, Any]:
     return {
         "processes": [_summary(request), _summary(request, SWEEP_PROCESS_ID)],
@@ -140,7 +146,12 @@ def _output_doc(title: str, media: str) -> dict[str, Any]:
     }
 
 
-@router.get("/processes/{processID}", summary="Description of a process")
+@router.get(
+    "/processes/{processID}",
+    summary="Description of a process",
+    response_model=None,
+    responses=responses(401, 404, ok=ProcessDescription),
+)
 def process(processID: str, request: Request, _owner: OwnerDep) -> dict[str, Any]:  # noqa: N803
     _check(processID)
     doc = _summary(request, processID)
@@ -260,15 +271,30 @@ async def _read_body(request: Request, limit: int) -> bytes:
     summary="Execute the process (asynchronously): create a job",
     status_code=201,
     openapi_extra={"requestBody": _EXECUTE_BODY},
-    responses={
-        201: {"description": "job created; Location names it"},
-        200: {"description": "the job created earlier with the same Idempotency-Key and body"},
-        409: {"description": "Idempotency-Key reused with another body"},
-        413: {"description": "request body too large"},
-        415: {"description": "the body is not declared application/json"},
-        422: {"description": "invalid scene (pydantic error locations) or over a limit"},
-        429: {"description": "too many unfinished jobs for this client"},
-    },
+    response_model=None,
+    responses=responses(
+        400,
+        401,
+        404,
+        408,
+        409,
+        413,
+        415,
+        422,
+        429,
+        503,
+        ok=StatusInfo,
+        status=201,
+        description="job created; Location names it",
+        headers=("Location", "Preference-Applied"),
+        extra={
+            200: {
+                "description": "the job created earlier with the same Idempotency-Key and body",
+                "content": {JSON: {"schema": {"$ref": "#/components/schemas/StatusInfo"}}},
+                "header_names": ("Location", "Idempotent-Replayed", "Preference-Applied"),
+            }
+        },
+    ),
 )
 async def execute(
     processID: str,  # noqa: N803

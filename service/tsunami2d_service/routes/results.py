@@ -48,6 +48,17 @@ from ..problems import (
     result_damaged,
     result_not_ready,
 )
+from ..schemas import (
+    Energy,
+    Gauges,
+    Plan,
+    Results,
+    Runup,
+    SweepTable,
+    WallForces,
+    file_responses,
+    responses,
+)
 from ..sweep import SWEEP_OUTPUTS, SWEEP_PROCESS_ID, job_scene, sweep_csv
 from ..views import JSON, failure, link
 from .jobs import find_job
@@ -59,6 +70,11 @@ log = logging.getLogger("tsunami2d_service")
 Format = Literal["json", "csv"]
 OGC_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
 CSV = "text/csv; charset=utf-8"
+_CSV = {"text/csv": {"schema": {"type": "string"}}}  # with ?format=csv
+
+
+def _binary(media: str) -> dict[str, Any]:
+    return {media: {"schema": {"type": "string", "contentMediaType": media}}}
 
 
 class _Lease:
@@ -214,7 +230,12 @@ def _converted(job: Job, output: str, path: Path, convert: Callable[[Any], Any])
         raise result_damaged(job.id, output, f"{path.name} has the wrong shape") from None
 
 
-@router.get("/jobs/{jobID}/results", summary="Links to the outputs of a successful job")
+@router.get(
+    "/jobs/{jobID}/results",
+    summary="Links to the outputs of a successful job",
+    response_model=None,
+    responses=responses(401, 404, 503, ok=Results),
+)
 def results(
     jobID: str,
     request: Request,
@@ -246,6 +267,7 @@ def results(
 @router.get(
     "/jobs/{jobID}/results/runup",
     summary="Run-up per shore: maxima and time series (JSON or ?format=csv)",
+    responses=file_responses(401, 404, 422, 503, ok=Runup, media=_CSV),
 )
 def runup(
     jobID: str,
@@ -264,6 +286,7 @@ def runup(
 @router.get(
     "/jobs/{jobID}/results/wall-forces",
     summary="Wall forces per structure: peaks, times, impulse, moment, design check",
+    responses=file_responses(401, 404, 422, 503, ok=WallForces, media=_CSV),
 )
 def wall_forces(
     jobID: str,  # noqa: N803
@@ -299,6 +322,7 @@ def wall_forces(
 @router.get(
     "/jobs/{jobID}/results/gauges",
     summary="Free-surface gauges: maxima and time series (JSON or ?format=csv)",
+    responses=file_responses(401, 404, 422, 503, ok=Gauges, media=_CSV),
 )
 def gauges(
     jobID: str,
@@ -316,7 +340,11 @@ def gauges(
         return _json_file(lease, stored)
 
 
-@router.get("/jobs/{jobID}/results/energy", summary="Energy budget time series")
+@router.get(
+    "/jobs/{jobID}/results/energy",
+    summary="Energy budget time series",
+    responses=file_responses(401, 404, 503, ok=Energy),
+)
 def energy(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
     with _serving(services, jobID) as lease:
         return _json_file(lease, _file(services, _finished(services, owner, jobID), "energy"))
@@ -325,6 +353,7 @@ def energy(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # n
 @router.get(
     "/jobs/{jobID}/results/plan",
     summary="Physics plan and cost estimate (available from submission on)",
+    responses=responses(401, 404, 503, ok=Plan),
 )
 def plan(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
     job = find_job(services, owner, jobID)
@@ -346,7 +375,7 @@ def plan(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noq
     "/jobs/{jobID}/results/hdf5",
     summary="The HDF5 result file, streamed (also the partial file of a failed job)",
     response_class=FileResponse,
-    responses={200: {"content": {"application/x-hdf5": {}}}},
+    responses=file_responses(401, 404, 503, ok=None, media=_binary("application/x-hdf5")),
 )
 def hdf5(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
     with _serving(services, jobID) as lease:
@@ -381,6 +410,7 @@ def _sweep_file(services: ServicesDep, owner: str, job_id: str, output: str) -> 
 @router.get(
     "/jobs/{jobID}/results/sweep",
     summary="A sweep's table: every point's parameters, status, run-up and wall-force peaks",
+    responses=file_responses(401, 404, 422, 503, ok=SweepTable, media=_CSV),
 )
 def sweep_table(
     jobID: str,
@@ -399,7 +429,7 @@ def sweep_table(
     "/jobs/{jobID}/results/sweep-plot",
     summary="A sweep's plot: maximum run-up against each swept parameter (PNG)",
     response_class=FileResponse,
-    responses={200: {"content": {"image/png": {}}}},
+    responses=file_responses(401, 404, 503, ok=None, media=_binary("image/png")),
 )
 def sweep_plot(jobID: str, services: ServicesDep, owner: OwnerDep) -> Response:  # noqa: N803
     with _serving(services, jobID) as lease:
