@@ -156,3 +156,28 @@ def test_a_deep_tank_sloshes_at_the_linear_period(tmp_path: pathlib.Path) -> Non
     period = V.sloshing_period(np.asarray(r.gauges.time), np.asarray(r.gauges.elevation))
     reference = V.linear_sloshing_period(1.0, 0.5)
     assert abs(period / reference - 1.0) < 0.02, period / reference
+
+
+@pytest.mark.slow
+def test_a_tilted_tank_sloshes_at_the_linear_period(tmp_path: pathlib.Path) -> None:
+    """Sloshing after a tectonic tilt (issue 23's reference case 2, the tectonic_tilt
+    example's physics): the tank of the test above, still, tilts by 1 degree about its bed's
+    centre over 0.1 linear periods, the elements moving the SPH walls; from a quarter period
+    after the tilt the period of the gauges' difference is within 2 % of linear theory
+    (T = 1.1820 s; measured -1.08 % at H/dp = 20). The gauges' swing, 7.9 mm, is the first
+    mode's 4 theta L / pi^2 = 7.07 mm plus the third's (1/9 of it): 7.86 mm, to 1 %."""
+    from tsunami2d.analysis import validation_sph as V
+
+    out = tmp_path / "tilt.h5"
+    s = tsunami2d.simulate(V.tilt_sloshing_scene(0.5, 20), out=out)
+    assert s.status == "complete"
+    r = tsunami2d.open_result(out)
+    assert r.gauges is not None
+    reference = V.linear_sloshing_period(1.0, 0.5)
+    late = np.asarray(r.gauges.time) > 0.35 * reference  # the tilt ends at 0.1 T
+    t, eta = np.asarray(r.gauges.time)[late], np.asarray(r.gauges.elevation)[late]
+    period = V.sloshing_period(t, eta)
+    assert abs(period / reference - 1.0) < 0.02, period / reference
+    d = eta[:, 0] - eta[:, 1]
+    swing = 0.25 * (d.max() - d.min())  # each wall's amplitude
+    assert swing == pytest.approx(V.tilt_amplitude(1.0, 1.0) * (1 + 1 / 9), rel=0.05)

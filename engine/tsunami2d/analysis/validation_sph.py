@@ -197,6 +197,37 @@ def sloshing_scene(
     }  # fmt: skip
 
 
+def tilt_sloshing_scene(
+    depth_over_length: float = 0.5,
+    h_over_dp: int = 20,
+    angle: float = 1.0,
+    tilt_periods: float = 0.1,
+    length: float = 1.0,
+    periods: float = 4.0,
+) -> dict[str, object]:
+    """A scene: SPH water at rest in a closed tank whose bed and walls tilt by ``angle``
+    degrees about the bed's centre over ``tilt_periods`` linear periods (the tectonic_tilt
+    example's physics); the water then sloshes about its new level. Gauges near the walls
+    (4 dp in); runs ``periods`` linear periods after the tilt. A sudden tilt theta leaves
+    the surface theta (x - L/2) off its new level, whose first mode has the amplitude
+    4 theta L / pi^2 (tilt_amplitude)."""
+    h = depth_over_length * length
+    sc = sloshing_scene(depth_over_length, h_over_dp, 0.0, length, periods)
+    period = linear_sloshing_period(length, h)
+    sc["name"] = "tilt_sloshing"
+    sc["disturbances"] = [{"kind": "tilt", "angle": angle, "pivot": [0.5 * length, 0.0],
+                           "duration": tilt_periods * period,
+                           "elements": ["bed", "left", "right"]}]  # fmt: skip
+    sc["run"] = {"duration": (periods + tilt_periods) * period}
+    return sc
+
+
+def tilt_amplitude(length: float, angle: float) -> float:
+    """First-mode amplitude (m) a sudden tilt by ``angle`` degrees leaves in a tank ``length``
+    long (m): the projection of theta (x - L/2) on cos(pi x / L), 4 theta L / pi^2."""
+    return 4.0 * math.radians(angle) * length / math.pi**2
+
+
 def sloshing_period(time: np.ndarray, elevation: np.ndarray) -> float:
     """Period (s) from the zero crossings, up and down, of the left gauge's elevation minus the
     right one's (the first mode is antisymmetric: the difference doubles it and cancels the even
