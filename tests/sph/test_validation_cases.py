@@ -4,9 +4,11 @@ two water models side by side. Coarse here; benchmarks/accuracy_cost.py sweeps t
 
 from __future__ import annotations
 
+import math
 import pathlib
 from typing import Any
 
+import numpy as np
 import pytest
 
 import tsunami2d
@@ -69,3 +71,19 @@ def test_the_solitary_beach_builds_with_sph_water() -> None:
     assert tsunami2d.plan(scene)["sph_water"]
     e = tsunami2d.estimate(scene)
     assert 1700 < e.n_sph_particles < 1900  # measured 1808 (1708 kept after the dp/2 clearance)
+
+
+def test_linear_theory_of_an_uplift_copies_a_wide_rapid_uplift() -> None:
+    """uplift_linear_theory (Hammack 1973's linear solution, the reference of
+    benchmarks/sph_fault.py): a segment 40 depths wide rising in 1 % of its transit time
+    leaves the surface a copy of itself at the end of the rise: the uplift over the segment
+    (0.9999 of it at the centre and 1.5 m off it) and nothing 1 m beyond its edge, to 0.1 %
+    of the uplift."""
+    from tsunami2d.analysis import validation_sph as S
+
+    c = math.sqrt(9.80665 * 0.1)
+    rise = 0.01 * 4.0 / c
+    t = np.array([rise])
+    for x, expected in ((0.0, 0.01), (1.5, 0.01), (3.0, 0.0)):
+        eta = float(S.uplift_linear_theory(x, t, 0.1, 4.0, 0.01, rise)[0])
+        assert eta == pytest.approx(expected, abs=1e-5), (x, eta)

@@ -222,6 +222,93 @@ def tilt_sloshing_scene(
     return sc
 
 
+def fault_uplift_scene(
+    depth: float = 0.1,
+    h_over_dp: int = 10,
+    width_over_depth: float = 5.0,
+    uplift_over_depth: float = 0.1,
+    rise_over_transit: float = 0.1,
+    length_over_depth: float = 40.0,
+    gauges_over_depth: tuple[float, ...] = (5.0, 10.0),
+    duration_over_transit: float = 4.0,
+) -> dict[str, object]:
+    """A scene: SPH water at rest, ``depth`` h deep, over a bed whose middle segment (b =
+    width_over_depth h wide) rises by uplift_over_depth h in rise_over_transit b / sqrt(g h)
+    (a rapid uplift, Hammack 1973); gauges at the given distances (in h) to the right of the
+    segment's centre. Linear long-wave theory: the surface first copies the uplift, then
+    splits into two waves of half its height travelling at sqrt(g h) either way."""
+    h = depth
+    dp = h / h_over_dp
+    b = width_over_depth * h
+    L = length_over_depth * h
+    c = math.sqrt(9.80665 * h)
+    wall = 6 * dp
+    xc = 0.5 * L
+    x0, x1 = xc - 0.5 * b, xc + 0.5 * b
+    tall = 3.0 * h
+    return {
+        "name": "fault_uplift",
+        "materials": {"water": {"density": 1000.0},
+                      "wall": {"density": 2600.0, "normal_stiffness": 1e9}},
+        "bodies": [{"name": "water", "material": "water", "role": "water", "model": "sph",
+                    "sph": {"spacing": dp, "viscosity": 0.01},
+                    "fill": {"polygon": [(0.0, 0.0), (L, 0.0), (L, h), (0.0, h)]}}],
+        "elements": [
+            {"name": "bed_left", "material": "wall",
+             "corners": [[-wall, -wall], [x0, -wall], [x0, 0], [-wall, 0]]},
+            {"name": "block", "material": "wall",
+             "corners": [[x0, -2 * wall], [x1, -2 * wall], [x1, 0], [x0, 0]]},
+            {"name": "bed_right", "material": "wall",
+             "corners": [[x1, -wall], [L + wall, -wall], [L + wall, 0], [x1, 0]]},
+            {"name": "left", "material": "wall",
+             "corners": [[-wall, 0], [0, 0], [0, tall], [-wall, tall]]},
+            {"name": "right", "material": "wall",
+             "corners": [[L, 0], [L + wall, 0], [L + wall, tall], [L, tall]]},
+        ],
+        "disturbances": [{"kind": "fault", "elements": ["block"],
+                          "offset": [0.0, uplift_over_depth * h],
+                          "rise_time": rise_over_transit * b / c}],
+        "run": {"duration": duration_over_transit * b / c
+                + max(gauges_over_depth) * h / c},
+        "outputs": {"sample_interval": 0.002,
+                    "gauges": {"x": [xc + g * h for g in gauges_over_depth]}},
+    }  # fmt: skip
+
+
+def uplift_linear_theory(
+    x: float,
+    t: np.ndarray,
+    depth: float,
+    width: float,
+    uplift: float,
+    rise_time: float,
+    g: float = 9.80665,
+) -> np.ndarray:
+    """Surface elevation (m) at distance x (m) from the centre of a bed segment of ``width``
+    (m) that rises by ``uplift`` (m) over ``rise_time`` (s, the smooth step 3u^2 - 2u^3), at
+    times t (s), in water of ``depth`` (m): linear potential theory (Hammack 1973, JFM
+    60:769), eta^(k, t) = zeta^(k) / cosh(k h) * int_0^t s'(tau) cos(omega (t - tau)) dtau,
+    omega^2 = g k tanh(k h), zeta^(k) = 2 uplift sin(k b / 2) / (pi k), summed over k up to
+    60 / h (the 1 / cosh(k h) filter leaves nothing beyond it)."""
+    h = depth
+    k = np.linspace(1e-6 / h, 60.0 / h, 20000)
+    w = np.sqrt(g * k * np.tanh(k * h))
+    shape = 2.0 * uplift / np.pi * np.sin(0.5 * k * width) / k / np.cosh(k * h) * np.cos(k * x)
+    taus = np.linspace(0.0, rise_time, 101)
+    u = taus / rise_time
+    rate = (6.0 * u - 6.0 * u * u) / rise_time  # s'(tau) of the smooth step
+    out = np.empty(len(t))
+    for i, ti in enumerate(np.asarray(t, float)):
+        tt = taus[taus <= ti]
+        if tt.size < 2:
+            out[i] = 0.0
+            continue
+        phase = np.cos(np.outer(ti - tt, w))  # (tau, k)
+        per_tau = np.trapezoid(shape * phase, k, axis=1)
+        out[i] = np.trapezoid(rate[: tt.size] * per_tau, tt)
+    return out
+
+
 def tilt_amplitude(length: float, angle: float) -> float:
     """First-mode amplitude (m) a sudden tilt by ``angle`` degrees leaves in a tank ``length``
     long (m): the projection of theta (x - L/2) on cos(pi x / L), 4 theta L / pi^2."""
