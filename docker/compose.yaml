@@ -1,5 +1,9 @@
 # The Tsunami2D job service with its job table and results on a named volume.
-#   docker compose -f docker/compose.yaml up --build
+# The image: docker/make-base.sh (the Debian base, once), then docker/build.sh (docs/service.md
+# "Container"); then
+#   docker compose -f docker/compose.yaml up
+# (`up --build` builds with the build section below: it needs Compose v2 with BuildKit for the
+# CA secret; not tried on our machines, which have no Compose v2.)
 #   curl http://127.0.0.1:8000/health
 # Set TSUNAMI2D_API_KEYS (comma-separated) in the environment or an .env file to require keys.
 #
@@ -23,7 +27,16 @@ services:
     build:
       context: ..
       dockerfile: docker/Dockerfile
+      network: host
+      args:
+        BASE: ${TSUNAMI2D_BASE_IMAGE:-tsunami2d-base:bookworm}
+      secrets: [ca]
     image: tsunami2d-service:latest
+    # Non-root (the image's user tsunami), read-only root; writable: the volume and /tmp.
+    read_only: true
+    tmpfs: [/tmp]
+    cap_drop: [ALL]
+    security_opt: [no-new-privileges:true]
     # tini as PID 1: forwards SIGTERM to uvicorn (graceful shutdown) and reaps workers.
     init: true
     ports:
@@ -49,6 +62,8 @@ services:
     profiles: ["dask"]
     image: tsunami2d-service:latest
     init: true
+    read_only: true
+    tmpfs: [/tmp]
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786",
               "--dashboard-address", ":8787"]
     ports:
@@ -59,6 +74,8 @@ services:
     profiles: ["dask"]
     image: tsunami2d-service:latest
     init: true
+    read_only: true
+    tmpfs: [/tmp]   # the numba cache and the worker's local directory
     # Under a nanny (the default): a worker that dies, or loses its scheduler, is restarted.
     # One thread per worker: one simulation at a time, the service's unit of capacity.
     command: ["dask", "worker", "tcp://dask-scheduler:8786", "--nthreads", "1",
@@ -75,3 +92,8 @@ services:
 
 volumes:
   results:
+
+# The host's CA bundle, for the build's pip (a build secret: in no layer of the image).
+secrets:
+  ca:
+    file: ${TSUNAMI2D_CA_BUNDLE:-/etc/ssl/certs/ca-certificates.crt}
