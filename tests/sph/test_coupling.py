@@ -171,6 +171,8 @@ def test_a_rock_dropped_into_sph_water_through_simulate(tmp_path: pathlib.Path) 
     out = tmp_path / "rock.h5"
     plan = tsunami2d.plan(tsunami2d.parse_scene(rock_in_tank()))
     assert plan["sph_disc_coupling"] and plan["sph_water"]
+    # the plan says how well the rock is resolved: D = 0.1 m over dp = 0.02 m
+    assert "5 spacings across" in plan.as_dict()["sph_disc_coupling"]["reason"]
     summary = tsunami2d.simulate(rock_in_tank(), out)
     assert summary.status == "complete" and summary.n_discs == 1
     r = tsunami2d.open_result(out)

@@ -233,6 +233,33 @@ DISC_TERMS = ("disc_disc_normal", "disc_disc_shear", "disc_element_normal",
               "global_damping", "turn_on", "release")  # fmt: skip
 
 
+#: A floating disc's draught error against Archimedes' at D/dp = 4, 8, 16
+#: (benchmarks/sph_solids.py, docs/sph.md).
+FLOAT_ERRORS = ((4.0, 8.0), (8.0, 2.9), (16.0, 1.7))
+
+
+def _resolution(scene: Scene) -> str:
+    """How many SPH spacings the smallest solid disc spans, and what that costs in buoyancy."""
+    sph = next(b.sph for b in scene.bodies if b.model == "sph" and b.sph is not None)
+    radii = []
+    for b in scene.bodies:
+        if b.model != "discs" or b.role == "water":
+            continue
+        if b.discs is not None:
+            radii.append(min(d[2] for d in b.discs))
+        elif b.fill is not None and b.fill.radius is not None:
+            spread = b.fill.polydispersity or {"polydisperse": 0.2, "random": 0.2}.get(
+                b.fill.packing or "hex", 0.0
+            )
+            radii.append(b.fill.radius * (1.0 - spread))
+    if not radii:
+        return "disc sizes from run.accuracy"
+    span = 2.0 * min(radii) / sph.spacing
+    near = min(FLOAT_ERRORS, key=lambda e: abs(e[0] - span))
+    return (f"the smallest disc is {span:.3g} spacings across (a floating disc's draught was "
+            f"{near[1]:g} % off Archimedes' at {near[0]:g}; 8 or more for 3 %)")  # fmt: skip
+
+
 def _water_model(scene: Scene, terms: list[Term]) -> list[Term]:
     """The water model's term first; without disc bodies the disc terms are off."""
     sph = [b.name for b in scene.bodies if b.model == "sph"]
@@ -250,8 +277,8 @@ def _water_model(scene: Scene, terms: list[Term]) -> list[Term]:
     if sph:
         couple = Term("sph_disc_coupling", bool(solids),
                       f"{solids} in the SPH water: rigid disc walls, the water's force and "
-                      "torque applied back (tsunami2d.coupling)" if solids
-                      else "no solid discs in the SPH water")  # fmt: skip
+                      f"torque applied back (tsunami2d.coupling); {_resolution(scene)}"
+                      if solids else "no solid discs in the SPH water")  # fmt: skip
         if solids:
             return [head, couple, *terms]
     if any(b.model == "discs" for b in scene.bodies):

@@ -283,9 +283,11 @@ SPH_MEMORY_PER_PARTICLE_KB = 2.0
 #: The adaptive SPH step is CFL h / (c0 + |v|max + ...): the flow's speed taken as 0.1 c0.
 SPH_MACH = 0.1
 #: Solid discs in SPH water: the coupling's Python round trip per SPH step (the discs' loads,
-#: a disc-model call, their kinematics), s; measured 0.28 ms for one disc in a 2340-particle
-#: tank on one thread (docs/sph.md).
-COUPLING_STEP_S = 3.0e-4
+#: a disc-model call, their kinematics), s, and per wall particle of the discs: 0.28 ms for
+#: one disc in a 2340-particle tank, about 1.0 ms with the seed case's 98 discs (1274 wall
+#: particles), one thread, profiled (docs/sph.md).
+COUPLING_STEP_S = 2.8e-4
+COUPLING_PER_DISC_WALL_S = 5.7e-7
 
 
 def _estimate_sph(si: Any) -> Estimate:
@@ -316,7 +318,13 @@ def _estimate_sph(si: Any) -> Estimate:
         n_discs = model.n_discs
         disc_steps = int(math.ceil(si.run.duration / dt_discs))
         coef, _ = throughput_model()
-        wall += disc_steps * (coef["c0"] + coef["c1"] * n_discs) + steps * COUPLING_STEP_S
+        # the discs' wall particles: rings dp apart, n_layers deep or to the centre
+        layers = math.ceil(2.0 * st.smoothing_ratio - 1e-9) + 1
+        r = model.r
+        walls = float(np.sum(np.minimum(np.pi * r**2, 2.0 * np.pi * r * layers * st.spacing)))
+        walls /= st.spacing**2
+        per_step = COUPLING_STEP_S + COUPLING_PER_DISC_WALL_S * walls
+        wall += disc_steps * (coef["c0"] + coef["c1"] * n_discs) + steps * per_step
     return Estimate(
         n_discs=n_discs, n_elements=len(si.elements), dt=dt, dt_critical=dtc,
         dynamic_steps=steps, max_turn_on_steps=0, particle_steps=n * steps + n_discs * disc_steps,
