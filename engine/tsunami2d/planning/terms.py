@@ -148,15 +148,17 @@ def make_plan(scene: Scene) -> Plan:
         )
     )
     releases = [d for d in scene.disturbances if d.kind == "release"]
+    fixed = [b.name for b in scene.bodies if b.fixed]
     t.append(
         Term(
             "release",
             bool(releases),
-            f"releases {sorted({n for d in releases for n in d.bodies})}"
-            if releases
-            else ("held bodies stay fixed throughout" if held else "no held bodies"),
+            (f"releases {sorted({n for d in releases for n in d.bodies})}"
+             if releases
+             else ("held bodies stay fixed throughout" if held else "no held bodies"))
+            + (f"; fixed bodies {fixed}: their discs never move" if fixed else ""),
         )
-    )
+    )  # fmt: skip
     kinds = [d.kind for d in scene.disturbances]
     moving = [k for k in kinds if k in ("tilt", "fault", "motion", "rotation")]
     t.append(

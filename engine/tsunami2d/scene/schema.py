@@ -188,6 +188,12 @@ class DiscBody(_Model):
     hold_during_turn_on: bool = Field(
         False, description="Held fixed while gravity is turned on (e.g. rock on a slope)."
     )
+    fixed: bool = Field(
+        False,
+        description="The discs never move (a rough bed, a rock ledge): held throughout, "
+        "no release, impact or body motion may name the body; other discs and water rest "
+        "and slide on them.",
+    )
     rotation: Literal["free", "locked"] = Field(
         "free", description="'locked': the discs do not rotate (a block that slides, not rolls)."
     )
@@ -209,6 +215,8 @@ class DiscBody(_Model):
             return self
         if self.sph is not None:
             raise ValueError("'sph' settings need model 'sph'")
+        if self.fixed and self.role == "water":
+            raise ValueError("fixed is for rock, slide or impactor discs, not water")
         if (self.fill is None) == (self.discs is None):
             raise ValueError("give exactly one of fill (a polygon and radius) or discs")
         if self.fill is not None and self.fill.packing is None:

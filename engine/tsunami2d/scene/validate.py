@@ -195,7 +195,18 @@ def check_scene(scene: Scene) -> Scene:
         need_element(("outputs", "walls", i, "element"), w.element)
 
     held = {b.name for b in scene.bodies if b.hold_during_turn_on}
+    fixed = {b.name for b in scene.bodies if b.fixed}
     for i, d in enumerate(scene.disturbances):
+        named: list[tuple[tuple[str | int, ...], str]] = []
+        if d.kind == "release":
+            named = [(("bodies", k), n) for k, n in enumerate(d.bodies)]
+        if d.kind in ("impact", "body_motion"):
+            named = [(("body",), d.body)]
+        for where, name in named:
+            if name in fixed:
+                loc = ("disturbances", i, *where)
+                err.add(loc, f"body {name!r} is fixed (its discs never move); take it out of "
+                        f"this {d.kind}, or set its fixed to false", name)  # fmt: skip
         if d.kind == "release":
             for k, name in enumerate(d.bodies):
                 loc = ("disturbances", i, "bodies", k)

@@ -38,7 +38,7 @@ def assemble(scene: Scene, discs: list[tuple[F64, F64, F64]] | None = None) -> M
         mats.append(np.full(n, mat_names.index(body.material), np.int32))
         bodies.append(np.full(n, b_idx, np.int32))
         roles.append(np.full(n, ROLE_CODES[body.role], np.int8))
-        held.append(np.full(n, body.hold_during_turn_on))
+        held.append(np.full(n, body.hold_during_turn_on or body.fixed))
         locked.append(np.full(n, body.rotation == "locked"))
     x = np.concatenate(xs)
     y = np.concatenate(ys)
