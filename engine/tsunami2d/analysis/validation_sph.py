@@ -159,6 +159,17 @@ def linear_sloshing_period(length: float, depth: float, g: float = 9.80665) -> f
     return 2.0 * math.pi / math.sqrt(g * k * math.tanh(k * depth))
 
 
+def _water_in_walls(dp: float, polygon: list[tuple[float, float]]) -> dict[str, object]:
+    """The materials and the SPH water body (spacing dp m, alpha 0.01 for waves) of a tank
+    scene whose water fills ``polygon`` (m) between walls."""
+    return {
+        "materials": {"water": {"density": 1000.0},
+                      "wall": {"density": 2600.0, "normal_stiffness": 1e9}},
+        "bodies": [{"name": "water", "material": "water", "role": "water", "model": "sph",
+                    "sph": {"spacing": dp, "viscosity": 0.01}, "fill": {"polygon": polygon}}],
+    }  # fmt: skip
+
+
 def sloshing_scene(
     depth_over_length: float = 0.5,
     h_over_dp: int = 20,
@@ -178,11 +189,7 @@ def sloshing_scene(
     tall = 2.0 * h
     return {
         "name": "sloshing",
-        "materials": {"water": {"density": 1000.0},
-                      "wall": {"density": 2600.0, "normal_stiffness": 1e9}},
-        "bodies": [{"name": "water", "material": "water", "role": "water", "model": "sph",
-                    "sph": {"spacing": dp, "viscosity": 0.01},
-                    "fill": {"polygon": [(0.0, 0.0), (length, 0.0), *top]}}],
+        **_water_in_walls(dp, [(0.0, 0.0), (length, 0.0), *top]),
         "elements": [
             {"name": "bed", "material": "wall",
              "corners": [[-wall, -wall], [length + wall, -wall], [length + wall, 0], [-wall, 0]]},
@@ -248,11 +255,7 @@ def fault_uplift_scene(
     tall = 3.0 * h
     return {
         "name": "fault_uplift",
-        "materials": {"water": {"density": 1000.0},
-                      "wall": {"density": 2600.0, "normal_stiffness": 1e9}},
-        "bodies": [{"name": "water", "material": "water", "role": "water", "model": "sph",
-                    "sph": {"spacing": dp, "viscosity": 0.01},
-                    "fill": {"polygon": [(0.0, 0.0), (L, 0.0), (L, h), (0.0, h)]}}],
+        **_water_in_walls(dp, [(0.0, 0.0), (L, 0.0), (L, h), (0.0, h)]),
         "elements": [
             {"name": "bed_left", "material": "wall",
              "corners": [[-wall, -wall], [x0, -wall], [x0, 0], [-wall, 0]]},

@@ -22,19 +22,18 @@ import numpy as np
 from tsunami2d.core.errors import NumericalInstability
 from tsunami2d.core.progress import Progress
 from tsunami2d.core.threads import ThreadGovernor
-from tsunami2d.dem.settle import turn_on
 from tsunami2d.dem.stepper import Stepper, warm_up
 from tsunami2d.dem.system import Model
 from tsunami2d.dem.watchdog import watchdog
 from tsunami2d.planning.terms import Plan, make_plan
 from tsunami2d.run.events import Disturbance, build_events
 from tsunami2d.run.recorders import build_recorders
+from tsunami2d.run.stages import arm_kinematics, gravity_turn_on
 from tsunami2d.run.summary import RunSummary, open_writer
 from tsunami2d.scene import parse_scene, to_si
 from tsunami2d.scene.schema import Scene
-from tsunami2d.setup.kinematics import build_kinematics
 from tsunami2d.setup.model import build_model
-from tsunami2d.setup.phases import domain_box, phase_of
+from tsunami2d.setup.phases import domain_box
 from tsunami2d.setup.timestep import time_step
 
 #: With the energy budget recorded, the run stops when the books gain this fraction of the
@@ -134,16 +133,9 @@ def _analyse(
     warnings: list[str] = []
     status = "complete"
     try:
-        s.phase = phase_of(si, model, plan, turn_on=True)
-        turn_on_steps, turn_on_time, stopped = 0, 0.0, False
-        if not rc.turn_on.skip:
-            turn_on_steps, turn_on_time, stopped = turn_on(
-                si, s, domain, progress, should_stop, wall0, warnings
-            )
-        else:
-            s.advance(1, stop_before_drift=True)
-            turn_on_steps = 1
-        s.phase = phase_of(si, model, plan, turn_on=False)
+        turn_on_steps, turn_on_time, stopped = gravity_turn_on(
+            si, s, plan, domain, progress, should_stop, wall0, warnings
+        )
         recs: dict[str, Any] = {}
         if stopped:
             status = "cancelled"  # during turn-on: nothing of the dynamic analysis to record
@@ -202,13 +194,7 @@ def _dynamic(
     k_frame = (
         max(1, int(round(si.outputs.frames.interval / dt))) if si.outputs.frames is not None else 0
     )
-    kin = build_kinematics(si, s.model.element_names, [e.role for e in si.elements], s.ecen)
-    if kin is not None:
-        if kin.elements.size:
-            s.set_motion(kin.elements, kin.start, kin.table, kin.pivot)
-        if kin.base is not None:
-            s.set_base_shaking(kin.base)
-        s.kinematics_on = True
+    arm_kinematics(si, s)
     events: dict[int, list[Disturbance]] = {}
     for d in build_events(si, s.model.body_names):
         for k in d.event_steps(dt):

@@ -330,7 +330,6 @@ def simulate_sph(
     if progress is not None:
         progress(Progress("compile", 0.0, 0.0, 0, time.perf_counter() - wall0, 0.0))
     warnings: list[str] = []
-    c0 = time.perf_counter()
     solids = prepare_solids(si, plan, progress, should_stop, wall0, warnings)
     setup = build_sph_water(si, None if solids is None else solids.discs())
     m = setup.model
@@ -346,7 +345,7 @@ def simulate_sph(
             solids.couple(m)
             # water crushed between solids: taken out, not the run's failure (docs/sph.md)
             m.exclude_out_of_band = True
-        t_compile = warm_up_sph() + (time.perf_counter() - c0 if solids is not None else 0.0)
+        t_compile = warm_up_sph() + (0.0 if solids is None else solids.compile_time)
         writer = None
         if out is not None:
             writer = open_writer(

@@ -9,6 +9,7 @@ Then `tsunami2d.coupling.SphDiscCoupling` steps them with the SPH water (docs/sp
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -16,17 +17,16 @@ import numpy as np
 
 from tsunami2d.core.progress import Progress
 from tsunami2d.coupling import SphDiscCoupling
-from tsunami2d.dem.settle import turn_on
 from tsunami2d.dem.stepper import Stepper, warm_up
 from tsunami2d.dem.system import Model
 from tsunami2d.dem.watchdog import watchdog
 from tsunami2d.planning.terms import Plan
 from tsunami2d.results.writer import ResultWriter
 from tsunami2d.run.events import Disturbance, build_events
+from tsunami2d.run.stages import arm_kinematics, gravity_turn_on
 from tsunami2d.scene.schema import Scene
-from tsunami2d.setup.kinematics import build_kinematics
 from tsunami2d.setup.model import build_model
-from tsunami2d.setup.phases import domain_box, phase_of
+from tsunami2d.setup.phases import domain_box
 from tsunami2d.setup.timestep import time_step
 from tsunami2d.sph import SphModel
 
@@ -44,6 +44,7 @@ class Solids:
     turn_on_steps: int
     turn_on_time: float  # s
     stopped: bool  # cancelled during the turn-on
+    compile_time: float  # s, the disc kernels' (warm_up)
     #: events after t = 0: (time s, disc step index, disturbance), in time order
     events: list[tuple[float, int, Disturbance]] = field(default_factory=list)
     coupling: SphDiscCoupling | None = None
@@ -99,24 +100,15 @@ def prepare_solids(
     ds = disc_bodies(si)
     model = build_model(ds, progress=progress, wall0=wall0)
     dt, dtc = time_step(ds, model)
+    c0 = time.perf_counter()
     warm_up(plan)
+    compile_time = time.perf_counter() - c0
     s = Stepper(model, plan, dt, skin=si.run.skin_factor * float(model.r.max()))
     domain = domain_box(ds, model)
-    s.phase = phase_of(ds, model, plan, turn_on=True)
-    steps, t_on, stopped = 0, 0.0, False
-    if not si.run.turn_on.skip:
-        steps, t_on, stopped = turn_on(ds, s, domain, progress, should_stop, wall0, warnings)
-    else:
-        s.advance(1, stop_before_drift=True)
-        steps = 1
-    s.phase = phase_of(ds, model, plan, turn_on=False)
-    kin = build_kinematics(ds, model.element_names, [e.role for e in ds.elements], s.ecen)
-    if kin is not None:
-        if kin.elements.size:
-            s.set_motion(kin.elements, kin.start, kin.table, kin.pivot)
-        if kin.base is not None:
-            s.set_base_shaking(kin.base)
-        s.kinematics_on = True
+    steps, t_on, stopped = gravity_turn_on(
+        ds, s, plan, domain, progress, should_stop, wall0, warnings
+    )
+    arm_kinematics(ds, s)
     events = sorted(
         ((k * dt, k, d) for d in build_events(ds, model.body_names) for k in d.event_steps(dt)),
         key=lambda e: e[0],
@@ -125,7 +117,7 @@ def prepare_solids(
     while events and events[0][1] == 0:
         events.pop(0)[2].apply(s, 0, dt)
     s.restart_at_rest()
-    return Solids(ds, model, s, dt, dtc, domain, steps, t_on, stopped, events)
+    return Solids(ds, model, s, dt, dtc, domain, steps, t_on, stopped, compile_time, events)
 
 
 def write_disc_statics(writer: ResultWriter, model: Model, body_names: list[str]) -> None:
